@@ -1,0 +1,120 @@
+//! `formation-cli`: batch runs of formation scenarios (DESIGN §3, CLI).
+//!
+//! A thin binary over `formation-core`. Exit codes: 0 success, 1 a failure that is not the
+//! input's fault, 2 bad input (one line naming the file, key or pixel), 130 interrupted.
+
+mod output;
+mod run;
+mod validate;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::{Args, Parser, Subcommand};
+
+/// Multi-robot formation control with artificial potential fields.
+#[derive(Debug, Parser)]
+#[command(name = "formation-cli", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one scenario and print a summary.
+    Run(run::RunArgs),
+    /// Load and check a scenario.
+    Validate(validate::ValidateArgs),
+}
+
+/// Options every command that loads a scenario shares.
+#[derive(Debug, Args)]
+struct ScenarioArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// Override a scenario value by its dotted key, e.g. `links.vehicle.xi=0.4` (repeatable).
+    #[arg(long = "set", value_name = "KEY=V")]
+    set: Vec<String>,
+}
+
+impl ScenarioArgs {
+    /// The `--set` pairs, split at the first `=`.
+    fn overrides(&self) -> Result<Vec<(String, String)>, Failure> {
+        self.set
+            .iter()
+            .map(|kv| match kv.split_once('=') {
+                Some((k, v)) if !k.trim().is_empty() => Ok((k.trim().to_string(), v.trim().to_string())),
+                _ => Err(Failure::Input(format!("--set {kv}: expected KEY=VALUE"))),
+            })
+            .collect()
+    }
+}
+
+/// How a command failed, which decides the exit code.
+#[derive(Debug)]
+enum Failure {
+    /// Bad input: exit 2.
+    Input(String),
+    /// Anything else (an output file that cannot be written): exit 1.
+    Other(anyhow::Error),
+    /// Ctrl-C: exit 130, after the files were finished.
+    Interrupted,
+}
+
+impl From<formation_core::Error> for Failure {
+    fn from(e: formation_core::Error) -> Self {
+        Failure::Input(e.to_string())
+    }
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure::Other(e)
+    }
+}
+
+/// Set by Ctrl-C; long loops poll it and finish their files.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::Relaxed)
+}
+
+/// A rayon pool of `threads` workers (`None`: all cores).
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
+    if threads == Some(0) {
+        return Err(Failure::Input("--threads must be at least 1".into()));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Failure::Other(anyhow::anyhow!("cannot start the thread pool: {e}")))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    // Without a handler Ctrl-C kills the process mid-write; if it cannot be installed
+    // (no signal support) the run still works, it just is not interruptible cleanly.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
+    let result = match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Validate(args) => validate::validate(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Other(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+        Err(Failure::Interrupted) => {
+            eprintln!("interrupted");
+            ExitCode::from(130)
+        }
+    }
+}

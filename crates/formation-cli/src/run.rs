@@ -1,0 +1,115 @@
+//! `formation-cli run`: one scenario, a summary on stdout, optional output files.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use formation_core::{MetricValue, Metrics, Simulation};
+
+use crate::output::{print, write_atomic};
+use crate::{Failure, ScenarioArgs, interrupted, pool};
+
+/// Arguments of `run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Steps to run (overrides `sim.steps`).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Seed (overrides `sim.seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write the metrics as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    metrics: Option<PathBuf>,
+    /// Write a CSV trajectory: time, robot, x, y, vx, vy, heading.
+    #[arg(long, value_name = "FILE.csv")]
+    trajectory: Option<PathBuf>,
+    /// Record every K-th step in the trajectory.
+    #[arg(long, value_name = "K", default_value_t = 10)]
+    record_every: u64,
+}
+
+pub fn run(args: &RunArgs) -> Result<(), Failure> {
+    let mut overrides = args.scenario.overrides()?;
+    if let Some(s) = args.steps {
+        overrides.push(("sim.steps".into(), s.to_string()));
+    }
+    if let Some(s) = args.seed {
+        overrides.push(("sim.seed".into(), s.to_string()));
+    }
+    if args.record_every == 0 {
+        return Err(Failure::Input("--record-every must be at least 1".into()));
+    }
+    let mut sim = formation_core::load(&args.scenario.scenario, &overrides)?;
+    for w in sim.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let steps = sim.scenario().sim.steps;
+    let mut trajectory = args.trajectory.as_ref().map(|_| Vec::<u8>::new());
+    let pool = pool(args.threads)?;
+    pool.install(|| {
+        let stop = sim.scenario().sim.stop_when_arrived;
+        for k in 0..steps {
+            if let Some(buf) = trajectory.as_mut().filter(|_| k % args.record_every == 0) {
+                trajectory_rows(&sim, buf);
+            }
+            if interrupted() || (stop && sim.all_arrived()) {
+                break;
+            }
+            sim.step();
+        }
+    });
+    if let Some(buf) = trajectory.as_mut() {
+        if sim.steps_taken() % args.record_every == 0 || sim.steps_taken() == steps {
+            trajectory_rows(&sim, buf);
+        }
+    }
+    let metrics = sim.metrics();
+    if let (Some(path), Some(buf)) = (&args.trajectory, &trajectory) {
+        write_atomic(path, |w| {
+            w.write_all(b"time,robot,x,y,vx,vy,heading\n")?;
+            w.write_all(buf)
+        })?;
+    }
+    if let Some(path) = &args.metrics {
+        let json = serde_json::to_string_pretty(&metrics).map_err(anyhow::Error::from)?;
+        write_atomic(path, |w| writeln!(w, "{json}"))?;
+    }
+    print(&summary(&args.scenario.scenario.display().to_string(), &metrics));
+    if interrupted() {
+        return Err(Failure::Interrupted);
+    }
+    Ok(())
+}
+
+fn trajectory_rows(sim: &Simulation, buf: &mut Vec<u8>) {
+    let t = sim.time();
+    let (p, v, h) = (sim.positions(), sim.velocities(), sim.headings());
+    for i in 0..p.len() {
+        let _ = writeln!(buf, "{t},{i},{},{},{},{},{}", p[i][0], p[i][1], v[i][0], v[i][1], h[i]);
+    }
+}
+
+/// The human summary: one line of sizes and speed, then the metrics.
+pub fn summary(name: &str, m: &Metrics) -> String {
+    let rate = if m.wall_time_s > 0.0 { m.steps as f64 / m.wall_time_s } else { 0.0 };
+    let mut s = format!(
+        "{name}: {} robots ({} followers), {} steps, {:.2} s simulated in {:.3} s ({rate:.0} steps/s)\n",
+        m.n_robots, m.n_followers, m.steps, m.sim_time_s, m.wall_time_s
+    );
+    for (k, v) in m.entries() {
+        if matches!(k, "n_robots" | "n_followers" | "steps" | "sim_time_s" | "wall_time_s") {
+            continue;
+        }
+        match v {
+            MetricValue::Int(i) => s += &format!("  {k:<26} {i}\n"),
+            MetricValue::Float(f) => s += &format!("  {k:<26} {f:.4}\n"),
+        }
+    }
+    s
+}

@@ -1,0 +1,91 @@
+//! Error types: one enum per area, gathered in [`Error`].
+//!
+//! Every message is one line that names the culprit (file, key, line or pixel), so that the
+//! CLI can print it as is and exit 2.
+
+use std::path::PathBuf;
+
+/// Errors raised while loading or checking a world (maps, bitmaps, sphere worlds).
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// The file was read but its content is malformed.
+    #[error("{path}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line, where the format has lines.
+        line: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
+    /// A pixel of a bitmap world is not in the palette, or places a robot badly.
+    #[error("{path}: pixel ({x}, {y}): {message}")]
+    Pixel {
+        /// The bitmap.
+        path: PathBuf,
+        /// Column, from the left.
+        x: u32,
+        /// Row, from the top.
+        y: u32,
+        /// What is wrong.
+        message: String,
+    },
+    /// The world's geometry is impossible (no free cell, overlapping discs, …).
+    #[error("{0}")]
+    Geometry(String),
+}
+
+/// Errors raised while reading or validating a scenario file.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The scenario file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// TOML syntax errors and unknown or mistyped keys.
+    #[error("{file}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Parse {
+        /// The file (or `<string>` for scenarios given as text).
+        file: String,
+        /// The 1-based line of the offending text, where known.
+        line: Option<usize>,
+        /// What the parser said, on one line.
+        message: String,
+    },
+    /// A value that parses but is impossible (a negative radius, d1 ≤ d0, NaN, …).
+    #[error("{file}: {key}: {message}")]
+    Invalid {
+        /// The file (or `<string>`).
+        file: String,
+        /// The dotted key, e.g. `links.vehicle.d1`.
+        key: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// An override given as `KEY=VALUE` (CLI `--set`, Python dicts) that cannot apply.
+    #[error("--set {0}")]
+    Override(String),
+}
+
+/// Everything that can go wrong in `formation-core`; all of it is the input's fault.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A world could not be loaded.
+    #[error(transparent)]
+    World(#[from] WorldError),
+    /// A scenario could not be loaded.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+}

@@ -1,0 +1,27 @@
+//! formation-core: multi-robot formation control with artificial potential fields, after
+//! the thesis *Non-Holonomic Robot Formations with Obstacle Compliant Geometry*.
+//!
+//! Load a [`Scenario`], build a [`Simulation`], [`Simulation::step`] it, read
+//! [`Simulation::metrics`]. Validation happens when a scenario is loaded; stepping cannot
+//! fail.
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod leader;
+pub mod metrics;
+pub mod potential;
+pub mod scenario;
+pub mod sim;
+pub mod sonar;
+pub mod world;
+
+pub use error::{Error, ScenarioError, WorldError};
+pub use metrics::{MetricValue, Metrics};
+pub use scenario::Scenario;
+pub use sim::Simulation;
+
+/// Loads a scenario file with `KEY=VALUE` overrides and builds its simulation.
+pub fn load(path: &std::path::Path, overrides: &[(String, String)]) -> Result<Simulation, Error> {
+    let scenario = Scenario::from_file(path, overrides)?;
+    Simulation::new(&scenario)
+}

@@ -1,0 +1,94 @@
+//! Run metrics (DESIGN §3): the same names everywhere (CLI JSON, sweep CSV, Python).
+
+use serde::Serialize;
+
+/// Extra distance (m) a contact must open up by before it ends (hysteresis).
+pub const CONTACT_HYSTERESIS: f64 = 0.01;
+
+/// One metric value: counts stay integers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum MetricValue {
+    /// A count.
+    Int(u64),
+    /// A measure.
+    Float(f64),
+}
+
+/// The metrics of a run so far.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Bodies simulated: followers, and the leader when it is a robot.
+    pub n_robots: u64,
+    /// Followers.
+    pub n_followers: u64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub sim_time_s: f64,
+    /// Wall-clock time spent stepping (s).
+    pub wall_time_s: f64,
+    /// Smallest centre distance between two bodies over the run (m); absent with < 2 bodies.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_pair_distance_m: Option<f64>,
+    /// Body–body contact events.
+    pub collisions: u64,
+    /// Smallest obstacle distance minus radius over the run (m; negative = overlap).
+    pub min_obstacle_clearance_m: f64,
+    /// Body–obstacle contact events.
+    pub obstacle_contacts: u64,
+    /// Mean |q_ij − d0| over active links at the end (m).
+    pub formation_error_m: f64,
+    /// Followers inside `[goal]` at the end.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arrived: Option<u64>,
+    /// `arrived` over the number of followers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arrived_fraction: Option<f64>,
+    /// Followers farther than `metrics.trap_distance` from the leader at the end.
+    pub trapped: u64,
+    /// Largest body speed over the run (m/s).
+    pub max_speed_mps: f64,
+}
+
+impl Metrics {
+    /// The metric names in their fixed order (the sweep CSV's columns).
+    pub const NAMES: [&'static str; 14] = [
+        "n_robots",
+        "n_followers",
+        "steps",
+        "sim_time_s",
+        "wall_time_s",
+        "min_pair_distance_m",
+        "collisions",
+        "min_obstacle_clearance_m",
+        "obstacle_contacts",
+        "formation_error_m",
+        "arrived",
+        "arrived_fraction",
+        "trapped",
+        "max_speed_mps",
+    ];
+
+    /// `(name, value)` pairs in [`Self::NAMES`] order, leaving out absent ones.
+    pub fn entries(&self) -> Vec<(&'static str, MetricValue)> {
+        use MetricValue::{Float, Int};
+        let all = [
+            Some(Int(self.n_robots)),
+            Some(Int(self.n_followers)),
+            Some(Int(self.steps)),
+            Some(Float(self.sim_time_s)),
+            Some(Float(self.wall_time_s)),
+            self.min_pair_distance_m.map(Float),
+            Some(Int(self.collisions)),
+            Some(Float(self.min_obstacle_clearance_m)),
+            Some(Int(self.obstacle_contacts)),
+            Some(Float(self.formation_error_m)),
+            self.arrived.map(Int),
+            self.arrived_fraction.map(Float),
+            Some(Int(self.trapped)),
+            Some(Float(self.max_speed_mps)),
+        ];
+        Self::NAMES.iter().zip(all).filter_map(|(n, v)| v.map(|v| (*n, v))).collect()
+    }
+}

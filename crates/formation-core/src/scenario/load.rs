@@ -1,0 +1,132 @@
+//! Reading scenarios: from a file or a string, with `KEY=VALUE` overrides on dotted keys.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::Scenario;
+use crate::error::ScenarioError;
+
+impl Scenario {
+    /// Reads, overrides and validates a scenario file; relative paths resolve against its folder.
+    pub fn from_file(path: &Path, overrides: &[(String, String)]) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { path: path.into(), source })?;
+        let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Self::from_toml(&text, &path.display().to_string(), &base, overrides)
+    }
+
+    /// Parses, overrides and validates scenario text; `name` is used in error messages.
+    pub fn from_toml(
+        text: &str,
+        name: &str,
+        base_dir: &Path,
+        overrides: &[(String, String)],
+    ) -> Result<Self, ScenarioError> {
+        let parse_error = |e: toml::de::Error| ScenarioError::Parse {
+            file: name.to_string(),
+            line: e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1),
+            message: one_line(e.message()),
+        };
+        let mut scenario: Scenario = if overrides.is_empty() {
+            toml::from_str(text).map_err(parse_error)?
+        } else {
+            let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
+            for (key, value) in overrides {
+                apply_override(&mut table, key, value)?;
+            }
+            Scenario::deserialize(toml::Value::Table(table)).map_err(|e| ScenarioError::Parse {
+                file: format!("{name} (with --set)"),
+                line: None,
+                message: one_line(e.message()),
+            })?
+        };
+        scenario.base_dir = base_dir.to_path_buf();
+        scenario.source = name.to_string();
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// The effective scenario as TOML, every default filled in.
+    pub fn to_toml(&self) -> String {
+        // Every field is plain data, so serialisation cannot fail.
+        toml::to_string(self).unwrap_or_default()
+    }
+}
+
+/// Sets dotted `key` (e.g. `links.vehicle.xi`) in `table` to `value`, parsed as a TOML value
+/// (a bare word that is not one is taken as a string). Missing tables are created.
+pub fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(), ScenarioError> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(ScenarioError::Override(format!("{key}={value}: empty key segment")));
+    }
+    let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let (last, tables) = parts.split_last().unwrap_or((&"", &[]));
+    let mut cur = table;
+    for part in tables {
+        let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match entry {
+            toml::Value::Table(t) => t,
+            _ => return Err(ScenarioError::Override(format!("{key}={value}: `{part}` is not a table"))),
+        };
+    }
+    cur.insert(last.to_string(), parsed);
+    Ok(())
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str, overrides: &[(&str, &str)]) -> Result<Scenario, ScenarioError> {
+        let o: Vec<_> = overrides.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        Scenario::from_toml(text, "s.toml", Path::new("."), &o)
+    }
+
+    #[test]
+    fn defaults_are_the_thesis_values() {
+        let s = parse("[world]\nmap = \"a.png\"\n", &[]).unwrap();
+        assert_eq!(s.links.leader.xi, 0.05);
+        assert_eq!(s.links.vehicle.d0, 6.0);
+        assert_eq!(
+            (s.obstacles.eta, s.obstacles.dl, s.obstacles.leader_eta, s.obstacles.leader_dl),
+            (40.0, 2.0, 100.0, 4.0)
+        );
+        assert_eq!((s.sim.kappa, s.sim.f_max, s.sim.v_max, s.sim.dt), (2.0, 40.0, 6.0, 0.01));
+        assert_eq!(s.sonar.bearings_deg.len(), 8);
+        // The printed scenario reads back as the same scenario.
+        let again = parse(&s.to_toml(), &[]).unwrap();
+        assert_eq!(again, s);
+    }
+
+    #[test]
+    fn unknown_keys_name_key_and_line() {
+        let e = parse("[world]\nmap = \"a.png\"\n[robots]\nradiuss = 1\n", &[]).unwrap_err().to_string();
+        assert!(e.starts_with("s.toml:4:") && e.contains("radiuss"), "{e}");
+        let e = parse("[world]\nmap = \"a.png\"\n[wrld]\n", &[]).unwrap_err().to_string();
+        assert!(e.contains("wrld"), "{e}");
+        let e = parse("[robots]\nradius = 1\n", &[]).unwrap_err().to_string();
+        assert!(e.contains("world"), "{e}");
+    }
+
+    #[test]
+    fn overrides_set_dotted_keys() {
+        let s = parse(
+            "[world]\nmap = \"a.png\"\n",
+            &[("links.vehicle.xi", "0.4"), ("leader.kind", "virtual"), ("sim.steps", "10")],
+        )
+        .unwrap();
+        assert_eq!(s.links.vehicle.xi, 0.4);
+        assert_eq!(s.leader.kind, super::super::LeaderKind::Virtual);
+        assert_eq!(s.sim.steps, 10);
+        let e = parse("[world]\nmap = \"a.png\"\n", &[("links.vehicle.xii", "0.4")]).unwrap_err().to_string();
+        assert!(e.contains("xii"), "{e}");
+    }
+}

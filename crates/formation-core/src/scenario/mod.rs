@@ -1,0 +1,392 @@
+//! The scenario file (DESIGN §3): one TOML file, every default the thesis' Test 8 value.
+//!
+//! `*Config` structs mirror the file's tables one to one. Unknown keys are errors;
+//! [`Scenario::validate`] rejects impossible values naming the dotted key. The keys are
+//! documented for users in `worlds/README.md`.
+
+mod load;
+mod validate;
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::potential::{Bump, LinkParams, PotentialKind};
+
+pub use load::apply_override;
+
+/// A whole scenario. Only `[world]` is required.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// The map.
+    pub world: WorldConfig,
+    /// Robot bodies.
+    #[serde(default)]
+    pub robots: RobotsConfig,
+    /// The leader and how it moves.
+    #[serde(default)]
+    pub leader: LeaderConfig,
+    /// Interaction potentials.
+    #[serde(default)]
+    pub links: LinksConfig,
+    /// The obstacle detection layer.
+    #[serde(default)]
+    pub sonar: SonarConfig,
+    /// Obstacle repulsion.
+    #[serde(default)]
+    pub obstacles: ObstaclesConfig,
+    /// Random forces (Test 5).
+    #[serde(default)]
+    pub random: RandomConfig,
+    /// Leader track log and clearance (3.3).
+    #[serde(default)]
+    pub tracking: TrackingConfig,
+    /// Integration and control constants.
+    #[serde(default)]
+    pub sim: SimConfig,
+    /// Team placement for maps without coloured pixels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub team: Option<TeamConfig>,
+    /// Where the team should end up.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal: Option<GoalConfig>,
+    /// Metric settings.
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+    /// Folder that relative paths are resolved against (the scenario file's).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+    /// Name of the source, for error messages (`<string>` when given as text).
+    #[serde(skip)]
+    pub source: String,
+}
+
+/// `[world]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldConfig {
+    /// The map: a palette bitmap (`.png`, `.bmp`, `.ppm`), relative to the scenario file.
+    pub map: PathBuf,
+    /// Metres per pixel of a bitmap.
+    #[serde(default = "defaults::resolution")]
+    pub resolution: f64,
+    /// What unknown cells of ROS and Moving AI maps become.
+    #[serde(default)]
+    pub unknown: UnknownPolicy,
+}
+
+/// `[world] unknown`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum UnknownPolicy {
+    /// Unknown cells are obstacles.
+    #[default]
+    Obstacle,
+    /// Unknown cells are free.
+    Free,
+}
+
+/// Robot kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum RobotKind {
+    /// Unit-mass double integrator (2.10).
+    #[default]
+    Holonomic,
+    /// Differential drive steered through the holonomic point (2.21).
+    Differential,
+}
+
+/// `[robots]`: the bodies of the leader robot and the followers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotsConfig {
+    /// Holonomic or differential.
+    pub kind: RobotKind,
+    /// Body radius R (m).
+    pub radius: f64,
+    /// Differential: L = alpha · R (2.23), α ∈ (0, 1].
+    pub alpha: f64,
+    /// Mass (kg); holonomic robots are unit-mass double integrators whatever this says.
+    pub mass: f64,
+    /// Moment of inertia J (kg m²), differential robots.
+    pub inertia: f64,
+    /// Initial heading (rad) of robots placed from a map.
+    pub heading: f64,
+}
+
+impl Default for RobotsConfig {
+    fn default() -> Self {
+        Self { kind: RobotKind::Holonomic, radius: 0.25, alpha: 1.0, mass: 1.0, inertia: 0.03125, heading: 0.0 }
+    }
+}
+
+/// Leader kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LeaderKind {
+    /// A team robot with a body, sonar and dynamics.
+    #[default]
+    Robot,
+    /// A reference point moved kinematically: no body, no sonar.
+    Virtual,
+}
+
+/// `[leader]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LeaderConfig {
+    /// Robot or virtual point.
+    pub kind: LeaderKind,
+    /// Waypoints (m); empty: the leader stays put.
+    pub path: Vec<[f64; 2]>,
+    /// Cruise speed along the path (m/s).
+    pub speed: f64,
+    /// Plan the path to `[goal]` on the grid.
+    pub plan: bool,
+}
+
+impl Default for LeaderConfig {
+    fn default() -> Self {
+        Self { kind: LeaderKind::Robot, path: Vec::new(), speed: 1.0, plan: false }
+    }
+}
+
+/// One link type: `[links.leader]` or `[links.vehicle]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkConfig {
+    /// Profile.
+    pub potential: PotentialKind,
+    /// Scaling factor ξ.
+    pub xi: f64,
+    /// Desired distance d0 (m).
+    pub d0: f64,
+    /// Range d1 (m).
+    pub d1: f64,
+    /// Optional sin² bump (2.15), `a < b ≤ d1`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bump: Option<Bump>,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self { potential: PotentialKind::CubicLog, xi: 0.05, d0: 6.0, d1: 100.0, bump: None }
+    }
+}
+
+impl LinkConfig {
+    /// The link's numbers for the force pass, with ξ multiplied by `scale`.
+    pub fn params(&self, scale: f64) -> LinkParams {
+        LinkParams { kind: self.potential, xi: self.xi * scale, d0: self.d0, d1: self.d1, bump: self.bump }
+    }
+}
+
+/// `[links]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinksConfig {
+    /// Multiply every ξ by 1/(N(N−1)), N the team size with the leader (Test 1 remark).
+    pub scale_by_pairs: bool,
+    /// Vehicle–leader link (Table 4.10).
+    pub leader: LinkConfig,
+    /// Vehicle–vehicle link.
+    pub vehicle: LinkConfig,
+}
+
+/// `[sonar]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SonarConfig {
+    /// Bearings (degrees): world-fixed for holonomic robots, relative to the heading for
+    /// differential ones.
+    pub bearings_deg: Vec<f64>,
+    /// Range (m) from the robot's boundary.
+    pub range: f64,
+    /// Standard deviation (m) of Gaussian range noise; 0 = exact.
+    pub noise_std: f64,
+}
+
+impl Default for SonarConfig {
+    fn default() -> Self {
+        Self { bearings_deg: vec![-135.0, -90.0, -45.0, 0.0, 45.0, 90.0, 135.0, 180.0], range: 4.0, noise_std: 0.0 }
+    }
+}
+
+/// `[obstacles]`: repulsion parameters (Table 4.9).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObstaclesConfig {
+    /// Followers' η.
+    pub eta: f64,
+    /// Followers' d_l (m).
+    pub dl: f64,
+    /// Leader's η.
+    pub leader_eta: f64,
+    /// Leader's d_l (m).
+    pub leader_dl: f64,
+}
+
+impl Default for ObstaclesConfig {
+    fn default() -> Self {
+        Self { eta: 40.0, dl: 2.0, leader_eta: 100.0, leader_dl: 4.0 }
+    }
+}
+
+/// `[random]`: uniform force per component in `[min, max]` N, off when equal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomConfig {
+    /// Lower bound (N).
+    pub min: f64,
+    /// Upper bound (N).
+    pub max: f64,
+}
+
+/// `[tracking] mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackingMode {
+    /// No track log.
+    #[default]
+    Off,
+    /// Algorithm 1.
+    V1,
+    /// Algorithm 4.
+    V2,
+    /// Line of sight on the grid.
+    Los,
+}
+
+/// `[tracking]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingConfig {
+    /// Mode.
+    pub mode: TrackingMode,
+    /// Positions kept in Q_LOG.
+    pub log_len: usize,
+    /// Metres between samples; 0 = one a step.
+    pub log_spacing: f64,
+    /// ξ_max of (3.5), v1 and los.
+    pub xi_max: f64,
+    /// ξ_max1, v2 searching.
+    pub xi_max1: f64,
+    /// ξ_max2, v2 rolling up.
+    pub xi_max2: f64,
+    /// Leader-link gain factor while tracking a logged point.
+    pub gain: f64,
+}
+
+impl Default for TrackingConfig {
+    fn default() -> Self {
+        Self {
+            mode: TrackingMode::Off,
+            log_len: 2000,
+            log_spacing: 0.0,
+            xi_max: -0.8,
+            xi_max1: -0.8,
+            xi_max2: -0.4,
+            gain: 5.0,
+        }
+    }
+}
+
+/// `[sim]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Time step (s).
+    pub dt: f64,
+    /// Steps of a run.
+    pub steps: u64,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Damping κ (2.11).
+    pub kappa: f64,
+    /// Control force saturation (N); 0 = none.
+    pub f_max: f64,
+    /// Speed saturation (m/s); 0 = none.
+    pub v_max: f64,
+    /// End the run once every follower is inside `[goal]`.
+    pub stop_when_arrived: bool,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self { dt: 0.01, steps: 6000, seed: 1, kappa: 2.0, f_max: 40.0, v_max: 6.0, stop_when_arrived: false }
+    }
+}
+
+/// `[team] followers`: a count to place, or explicit positions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Followers {
+    /// How many to place by `layout`.
+    Count(usize),
+    /// Where (m).
+    List(Vec<[f64; 2]>),
+}
+
+/// `[team] layout`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Layout {
+    /// Hexagonal lattice rings around the leader.
+    #[default]
+    Hex,
+    /// Square lattice rings.
+    Grid,
+    /// Seeded uniform placement.
+    Random,
+}
+
+/// `[team]`: overrides the map's coloured pixels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeamConfig {
+    /// The leader's start (m).
+    pub leader: [f64; 2],
+    /// Followers.
+    pub followers: Followers,
+    /// Placement pattern for a count.
+    #[serde(default)]
+    pub layout: Layout,
+    /// Lattice pitch (m).
+    #[serde(default = "defaults::spacing")]
+    pub spacing: f64,
+}
+
+/// `[goal]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalConfig {
+    /// Centre (m).
+    pub center: [f64; 2],
+    /// Radius (m).
+    pub radius: f64,
+}
+
+/// `[metrics]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// A follower farther than this from the leader at the end is trapped (m).
+    pub trap_distance: f64,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self { trap_distance: 20.0 }
+    }
+}
+
+mod defaults {
+    pub fn resolution() -> f64 {
+        0.1
+    }
+    pub fn spacing() -> f64 {
+        3.0
+    }
+}

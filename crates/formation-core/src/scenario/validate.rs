@@ -1,0 +1,170 @@
+//! Validation: every value a scenario can hold is checked here, once, so that the engine
+//! built from a valid scenario cannot fail.
+
+use super::{LinkConfig, Scenario, TrackingMode};
+use crate::error::ScenarioError;
+
+struct Checker<'a> {
+    file: &'a str,
+}
+
+impl Checker<'_> {
+    fn fail(&self, key: &str, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::Invalid { file: self.file.to_string(), key: key.to_string(), message: message.into() }
+    }
+    fn finite(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
+        if v.is_finite() { Ok(()) } else { Err(self.fail(key, format!("must be a finite number (got {v})"))) }
+    }
+    fn positive(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
+        self.finite(key, v)?;
+        if v > 0.0 { Ok(()) } else { Err(self.fail(key, format!("must be > 0 (got {v})"))) }
+    }
+    fn non_negative(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
+        self.finite(key, v)?;
+        if v >= 0.0 { Ok(()) } else { Err(self.fail(key, format!("must be >= 0 (got {v})"))) }
+    }
+    fn point(&self, key: &str, p: [f64; 2]) -> Result<(), ScenarioError> {
+        self.finite(&format!("{key}[0]"), p[0])?;
+        self.finite(&format!("{key}[1]"), p[1])
+    }
+    fn link(&self, key: &str, l: &LinkConfig) -> Result<(), ScenarioError> {
+        self.positive(&format!("{key}.xi"), l.xi)?;
+        self.positive(&format!("{key}.d0"), l.d0)?;
+        self.positive(&format!("{key}.d1"), l.d1)?;
+        if l.d1 <= l.d0 {
+            return Err(self.fail(&format!("{key}.d1"), format!("must be > d0 = {} (got {})", l.d0, l.d1)));
+        }
+        if let Some(b) = l.bump {
+            self.finite(&format!("{key}.bump.a"), b.a)?;
+            self.finite(&format!("{key}.bump.b"), b.b)?;
+            if !(0.0 < b.a && b.a < b.b && b.b <= l.d1) {
+                return Err(self.fail(
+                    &format!("{key}.bump"),
+                    format!("needs 0 < a < b <= d1 = {} (got a = {}, b = {})", l.d1, b.a, b.b),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Scenario {
+    /// Checks every value; the error names the dotted key.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let c = Checker { file: &self.source };
+        c.positive("world.resolution", self.world.resolution)?;
+        let r = &self.robots;
+        c.positive("robots.radius", r.radius)?;
+        c.finite("robots.alpha", r.alpha)?;
+        if !(r.alpha > 0.0 && r.alpha <= 1.0) {
+            return Err(
+                c.fail("robots.alpha", format!("must be in (0, 1]: L = alpha * radius must be > 0 (got {})", r.alpha))
+            );
+        }
+        c.positive("robots.mass", r.mass)?;
+        c.positive("robots.inertia", r.inertia)?;
+        c.finite("robots.heading", r.heading)?;
+        for (i, p) in self.leader.path.iter().enumerate() {
+            c.point(&format!("leader.path[{i}]"), *p)?;
+        }
+        c.positive("leader.speed", self.leader.speed)?;
+        if self.leader.plan {
+            return Err(c.fail("leader.plan", "path planning needs a ROS or Moving AI map build (not available yet)"));
+        }
+        c.link("links.leader", &self.links.leader)?;
+        c.link("links.vehicle", &self.links.vehicle)?;
+        for (i, b) in self.sonar.bearings_deg.iter().enumerate() {
+            c.finite(&format!("sonar.bearings_deg[{i}]"), *b)?;
+        }
+        c.non_negative("sonar.range", self.sonar.range)?;
+        c.non_negative("sonar.noise_std", self.sonar.noise_std)?;
+        let o = &self.obstacles;
+        c.non_negative("obstacles.eta", o.eta)?;
+        c.positive("obstacles.dl", o.dl)?;
+        c.non_negative("obstacles.leader_eta", o.leader_eta)?;
+        c.positive("obstacles.leader_dl", o.leader_dl)?;
+        c.finite("random.min", self.random.min)?;
+        c.finite("random.max", self.random.max)?;
+        if self.random.min > self.random.max {
+            return Err(
+                c.fail("random.min", format!("must be <= random.max = {} (got {})", self.random.max, self.random.min))
+            );
+        }
+        let t = &self.tracking;
+        if t.mode != TrackingMode::Off {
+            return Err(c.fail(
+                "tracking.mode",
+                "only \"off\" is available in this build (v1, v2 and los come with the escape work)",
+            ));
+        }
+        if t.log_len == 0 {
+            return Err(c.fail("tracking.log_len", "must be >= 1"));
+        }
+        c.non_negative("tracking.log_spacing", t.log_spacing)?;
+        for (key, v) in
+            [("tracking.xi_max", t.xi_max), ("tracking.xi_max1", t.xi_max1), ("tracking.xi_max2", t.xi_max2)]
+        {
+            c.finite(key, v)?;
+            if !(-1.0..=1.0).contains(&v) {
+                return Err(c.fail(key, format!("is a cosine and must lie in [-1, 1] (got {v})")));
+            }
+        }
+        c.positive("tracking.gain", t.gain)?;
+        let s = &self.sim;
+        c.positive("sim.dt", s.dt)?;
+        c.non_negative("sim.kappa", s.kappa)?;
+        c.non_negative("sim.f_max", s.f_max)?;
+        c.non_negative("sim.v_max", s.v_max)?;
+        if let Some(team) = &self.team {
+            c.point("team.leader", team.leader)?;
+            c.positive("team.spacing", team.spacing)?;
+            if let super::Followers::List(list) = &team.followers {
+                for (i, p) in list.iter().enumerate() {
+                    c.point(&format!("team.followers[{i}]"), *p)?;
+                }
+            }
+        }
+        if let Some(g) = &self.goal {
+            c.point("goal.center", g.center)?;
+            c.positive("goal.radius", g.radius)?;
+        }
+        if s.stop_when_arrived && self.goal.is_none() {
+            return Err(c.fail("sim.stop_when_arrived", "needs a [goal]"));
+        }
+        c.positive("metrics.trap_distance", self.metrics.trap_distance)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    fn error_of(extra: &str) -> String {
+        let text = format!("[world]\nmap = \"a.png\"\n{extra}");
+        Scenario::from_toml(&text, "s.toml", Path::new("."), &[]).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn impossible_values_name_their_key() {
+        for (extra, key) in [
+            ("[robots]\nradius = -1.0", "robots.radius"),
+            ("[robots]\nradius = 0.0", "robots.radius"),
+            ("[robots]\nalpha = 0.0", "robots.alpha"),
+            ("[links.vehicle]\nd0 = 5.0\nd1 = 4.0", "links.vehicle.d1"),
+            ("[links.leader]\nd1 = 10.0\nbump = { a = 9.0, b = 11.0 }", "links.leader.bump"),
+            ("[links.leader]\nbump = { a = 9.0, b = 8.0 }", "links.leader.bump"),
+            ("[sim]\ndt = 0.0", "sim.dt"),
+            ("[sim]\nkappa = nan", "sim.kappa"),
+            ("[obstacles]\ndl = -2.0", "obstacles.dl"),
+            ("[leader]\npath = [[1.0, nan]]", "leader.path[0][1]"),
+            ("[random]\nmin = 3.0\nmax = -3.0", "random.min"),
+            ("[goal]\ncenter = [1.0, 1.0]\nradius = -1.0", "goal.radius"),
+        ] {
+            let e = error_of(extra);
+            assert!(e.contains(key), "{extra:?}: {e}");
+        }
+    }
+}

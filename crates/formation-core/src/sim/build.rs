@@ -1,0 +1,179 @@
+//! Building a simulation from a scenario: the world, the team, the parameters.
+
+use std::sync::Arc;
+
+use rand_pcg::Pcg64;
+
+use super::measure::Tracker;
+use super::{Simulation, State, StepParams};
+use crate::error::{Error, ScenarioError, WorldError};
+use crate::leader::LeaderDriver;
+use crate::scenario::{Followers, LeaderKind, RobotKind, Scenario, UnknownPolicy};
+use crate::sonar::{Repulsion, SonarParams};
+use crate::world::distance::DistanceField;
+use crate::world::{Role, World};
+
+/// Where a robot's start came from, to name it in errors.
+enum Source {
+    Pixel(u32, u32),
+    Key(String),
+}
+
+impl Simulation {
+    /// Loads the scenario's world and builds the simulation.
+    pub fn new(scenario: &Scenario) -> Result<Self, Error> {
+        Self::with_world(scenario, Arc::new(load_world(scenario)?))
+    }
+
+    /// Builds the simulation on an already loaded world (sweeps share one).
+    pub fn with_world(scenario: &Scenario, world: Arc<World>) -> Result<Self, Error> {
+        let map_path = scenario.base_dir.join(&scenario.world.map);
+        let fail = |key: &str, message: String| -> Error {
+            ScenarioError::Invalid { file: scenario.source.clone(), key: key.into(), message }.into()
+        };
+        if scenario.robots.kind == RobotKind::Differential {
+            return Err(fail("robots.kind", "\"differential\" robots are not available in this build yet".into()));
+        }
+        // The team: leader first, then followers in row-major pixel order or list order.
+        let mut team: Vec<([f64; 2], Source)> = Vec::new();
+        match &scenario.team {
+            Some(t) => {
+                team.push((t.leader, Source::Key("team.leader".into())));
+                match &t.followers {
+                    Followers::List(list) => {
+                        for (i, p) in list.iter().enumerate() {
+                            team.push((*p, Source::Key(format!("team.followers[{i}]"))));
+                        }
+                    }
+                    Followers::Count(_) => {
+                        return Err(fail("team.followers", "placing a count of followers needs a layout engine that is not in this build; list the positions".into()));
+                    }
+                }
+            }
+            None => {
+                let leader = world.spawns.iter().find(|s| s.role == Role::Leader).ok_or_else(|| {
+                    Error::from(WorldError::Format {
+                        path: map_path.clone(),
+                        line: None,
+                        message: "the map has no red (leader) pixel and the scenario no [team]".into(),
+                    })
+                })?;
+                team.push((leader.position, Source::Pixel(leader.pixel.0, leader.pixel.1)));
+                for s in world.spawns.iter().filter(|s| s.role != Role::Leader) {
+                    team.push((s.position, Source::Pixel(s.pixel.0, s.pixel.1)));
+                }
+            }
+        }
+        let leader_is_body = scenario.leader.kind == LeaderKind::Robot;
+        let r = scenario.robots.radius;
+        for (i, (p, source)) in team.iter().enumerate() {
+            if i == 0 && !leader_is_body {
+                continue;
+            }
+            let clearance = world.clearance(*p);
+            if clearance < r {
+                let who = if i == 0 { "the leader".to_string() } else { format!("follower {i}") };
+                let message = format!(
+                    "{who} at ({:.3}, {:.3}) m overlaps an obstacle or the map edge (clearance {clearance:.3} m < radius {r} m)",
+                    p[0], p[1]
+                );
+                return Err(match source {
+                    Source::Pixel(x, y) => WorldError::Pixel { path: map_path.clone(), x: *x, y: *y, message }.into(),
+                    Source::Key(key) => fail(key, message),
+                });
+            }
+        }
+        let mut warnings = Vec::new();
+        let first = usize::from(!leader_is_body);
+        for i in first..team.len() {
+            for j in i + 1..team.len() {
+                let (a, b) = (team[i].0, team[j].0);
+                if (a[0] - b[0]).hypot(a[1] - b[1]) < 2.0 * r {
+                    warnings.push(format!("robots {i} and {j} start overlapping; they will separate"));
+                }
+            }
+        }
+        let n = team.len();
+        let scale = if scenario.links.scale_by_pairs && n > 1 { 1.0 / (n * (n - 1)) as f64 } else { 1.0 };
+        let o = &scenario.obstacles;
+        let params = StepParams {
+            dt: scenario.sim.dt,
+            kappa: scenario.sim.kappa,
+            f_max: scenario.sim.f_max,
+            v_max: scenario.sim.v_max,
+            vehicle: scenario.links.vehicle.params(scale),
+            leader_link: scenario.links.leader.params(scale),
+            repulsion: Repulsion { eta: o.eta, dl: o.dl },
+            leader_repulsion: Repulsion { eta: o.leader_eta, dl: o.leader_dl },
+            random: (scenario.random.max > scenario.random.min).then_some((scenario.random.min, scenario.random.max)),
+        };
+        let sonar = SonarParams::new(&scenario.sonar.bearings_deg, scenario.sonar.range, scenario.sonar.noise_std);
+        let state = State {
+            x: team.iter().map(|t| t.0[0]).collect(),
+            y: team.iter().map(|t| t.0[1]).collect(),
+            vx: vec![0.0; n],
+            vy: vec![0.0; n],
+            heading: vec![scenario.robots.heading; n],
+        };
+        let field = Arc::new(DistanceField::new(&world.grid));
+        let seed = scenario.sim.seed;
+        Ok(Self {
+            scenario: scenario.clone(),
+            params,
+            leader_is_body,
+            radius: vec![r; n],
+            initial: state.clone(),
+            state,
+            driver: LeaderDriver::new(scenario.leader.path.clone(), scenario.leader.speed),
+            time: 0.0,
+            steps: 0,
+            force: vec![[0.0; 2]; n],
+            repulsion: vec![[0.0; 2]; n],
+            readings: vec![f64::INFINITY; n * sonar.len()],
+            nearest: vec![f64::INFINITY; n],
+            clearance: vec![f64::INFINITY; n],
+            random_rngs: streams(seed, 1, n),
+            sonar_rngs: streams(seed, 2, n),
+            tracker: Tracker::new(n),
+            sonar,
+            world,
+            field,
+            warnings,
+        })
+    }
+
+    /// Back to the initial state with a new seed, in the gymnasium manner.
+    pub fn reset(&mut self, seed: u64) {
+        let n = self.state.x.len();
+        self.state = self.initial.clone();
+        self.scenario.sim.seed = seed;
+        self.driver = LeaderDriver::new(self.scenario.leader.path.clone(), self.scenario.leader.speed);
+        self.time = 0.0;
+        self.steps = 0;
+        self.random_rngs = streams(seed, 1, n);
+        self.sonar_rngs = streams(seed, 2, n);
+        self.readings.fill(f64::INFINITY);
+        self.tracker = Tracker::new(n);
+    }
+}
+
+/// Loads the world a scenario names.
+pub fn load_world(scenario: &Scenario) -> Result<World, WorldError> {
+    let path = scenario.base_dir.join(&scenario.world.map);
+    World::load(&path, scenario.world.resolution, scenario.world.unknown == UnknownPolicy::Obstacle)
+}
+
+/// One independent PCG stream per robot: robot i's draws do not depend on any other
+/// robot, on the thread that makes them, or on which other features are on (`salt`).
+fn streams(seed: u64, salt: u64, n: usize) -> Vec<Pcg64> {
+    let state = (u128::from(splitmix(seed ^ salt.wrapping_mul(0x9E37_79B9_7F4A_7C15))) << 64)
+        | u128::from(splitmix(seed.wrapping_add(salt)));
+    (0..n).map(|i| Pcg64::new(state, i as u128)).collect()
+}
+
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

@@ -1,0 +1,152 @@
+//! Metric bookkeeping during a run: pair distances, contacts, clearance, speeds.
+
+use super::Simulation;
+use crate::metrics::{CONTACT_HYSTERESIS, Metrics};
+
+/// Running extrema and contact sets.
+#[derive(Debug, Clone)]
+pub(crate) struct Tracker {
+    min_pair: f64,
+    contacts: Vec<(u32, u32)>,
+    next_contacts: Vec<(u32, u32)>,
+    candidates: Vec<usize>,
+    collisions: u64,
+    min_clearance: f64,
+    obstacle_contact: Vec<bool>,
+    obstacle_contacts: u64,
+    max_speed: f64,
+    wall_time: f64,
+}
+
+impl Tracker {
+    pub fn new(n: usize) -> Self {
+        Self {
+            min_pair: f64::INFINITY,
+            contacts: Vec::new(),
+            next_contacts: Vec::new(),
+            candidates: Vec::new(),
+            collisions: 0,
+            min_clearance: f64::INFINITY,
+            obstacle_contact: vec![false; n],
+            obstacle_contacts: 0,
+            max_speed: 0.0,
+            wall_time: 0.0,
+        }
+    }
+
+    /// Clearances above this cannot change the metrics: they need no exact query.
+    pub fn clearance_threshold(&self) -> f64 {
+        self.min_clearance.max(CONTACT_HYSTERESIS)
+    }
+
+    pub fn add_wall_time(&mut self, s: f64) {
+        self.wall_time += s;
+    }
+
+    pub fn report(&self, sim: &Simulation) -> Metrics {
+        let s = &sim.state;
+        let n = s.x.len();
+        let first = sim.first_body();
+        let (lx, ly) = (s.x[0], s.y[0]);
+        let nf = n - 1;
+        // Formation error over active links with their nominal d0.
+        let (vl, ll) = (sim.params.vehicle, sim.params.leader_link);
+        let (mut err, mut links) = (0.0, 0u64);
+        for i in 1..n {
+            let r = (s.x[i] - lx).hypot(s.y[i] - ly);
+            if r <= ll.cutoff() {
+                err += (r - ll.d0).abs();
+                links += 1;
+            }
+            for j in i + 1..n {
+                let r = (s.x[i] - s.x[j]).hypot(s.y[i] - s.y[j]);
+                if r <= vl.cutoff() {
+                    err += (r - vl.d0).abs();
+                    links += 1;
+                }
+            }
+        }
+        let goal = sim.scenario.goal;
+        let arrived = goal
+            .filter(|_| nf > 0)
+            .map(|g| (1..n).filter(|&i| (s.x[i] - g.center[0]).hypot(s.y[i] - g.center[1]) <= g.radius).count() as u64);
+        let trap = sim.scenario.metrics.trap_distance;
+        Metrics {
+            n_robots: (n - first) as u64,
+            n_followers: nf as u64,
+            steps: sim.steps,
+            sim_time_s: sim.time,
+            wall_time_s: self.wall_time,
+            min_pair_distance_m: (n - first >= 2 && self.min_pair.is_finite()).then_some(self.min_pair),
+            collisions: self.collisions,
+            min_obstacle_clearance_m: if self.min_clearance.is_finite() {
+                self.min_clearance
+            } else {
+                sim.initial_clearance()
+            },
+            obstacle_contacts: self.obstacle_contacts,
+            formation_error_m: if links > 0 { err / links as f64 } else { 0.0 },
+            arrived,
+            arrived_fraction: arrived.map(|a| a as f64 / nf as f64),
+            trapped: (1..n).filter(|&i| (s.x[i] - lx).hypot(s.y[i] - ly) > trap).count() as u64,
+            max_speed_mps: self.max_speed,
+        }
+    }
+}
+
+impl Simulation {
+    /// The smallest clearance of the current state (used before any step was measured).
+    fn initial_clearance(&self) -> f64 {
+        (self.first_body()..self.state.x.len())
+            .map(|i| self.world.clearance([self.state.x[i], self.state.y[i]]) - self.radius[i])
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Folds the state at t (and the distances the passes measured on it) into the metrics.
+    pub(super) fn observe(&mut self) {
+        let n = self.state.x.len();
+        let first = self.first_body();
+        let t = &mut self.tracker;
+        let s = &self.state;
+        let r_max = self.radius.iter().copied().fold(0.0, f64::max);
+        t.candidates.clear();
+        for i in first..n {
+            t.max_speed = t.max_speed.max(s.vx[i].hypot(s.vy[i]));
+            let c = self.clearance[i];
+            t.min_clearance = t.min_clearance.min(c);
+            if !t.obstacle_contact[i] && c < 0.0 {
+                t.obstacle_contact[i] = true;
+                t.obstacle_contacts += 1;
+            } else if t.obstacle_contact[i] && c > CONTACT_HYSTERESIS {
+                t.obstacle_contact[i] = false;
+            }
+            if i >= 1 {
+                t.min_pair = t.min_pair.min(self.nearest[i]);
+                if self.nearest[i] < self.radius[i] + r_max + CONTACT_HYSTERESIS {
+                    t.candidates.push(i);
+                }
+            }
+        }
+        // Only robots near another can be in contact: check their pairs exactly.
+        if !t.candidates.is_empty() && self.leader_is_body {
+            t.candidates.insert(0, 0);
+        }
+        t.next_contacts.clear();
+        for (k, &a) in t.candidates.iter().enumerate() {
+            for &b in &t.candidates[k + 1..] {
+                let d = (s.x[a] - s.x[b]).hypot(s.y[a] - s.y[b]);
+                let touch = self.radius[a] + self.radius[b];
+                let key = (a as u32, b as u32);
+                let was = t.contacts.binary_search(&key).is_ok();
+                if d < touch || (was && d <= touch + CONTACT_HYSTERESIS) {
+                    if !was {
+                        t.collisions += 1;
+                    }
+                    t.next_contacts.push(key);
+                }
+            }
+        }
+        t.next_contacts.sort_unstable();
+        std::mem::swap(&mut t.contacts, &mut t.next_contacts);
+    }
+}

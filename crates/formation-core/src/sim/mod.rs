@@ -1,0 +1,213 @@
+//! The simulation: state as struct-of-arrays, and [`Simulation::step`], one pass that reads
+//! the state at t and writes t + dt.
+//!
+//! Body 0 is always the leader (a robot, or a virtual point with no body); followers are
+//! 1..n. Public accessors hide a virtual leader from the body arrays, as DESIGN §3 asks.
+
+mod build;
+mod measure;
+mod pairs;
+mod step;
+
+use std::sync::Arc;
+
+use rand_pcg::Pcg64;
+
+use crate::leader::LeaderDriver;
+use crate::metrics::Metrics;
+use crate::potential::LinkParams;
+use crate::scenario::Scenario;
+use crate::sonar::{Repulsion, SonarParams};
+use crate::world::World;
+use crate::world::distance::DistanceField;
+
+use measure::Tracker;
+
+/// Per-step numeric knobs (`Copy`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepParams {
+    /// Time step (s).
+    pub dt: f64,
+    /// Damping κ (2.11).
+    pub kappa: f64,
+    /// Force saturation (N); 0 = none.
+    pub f_max: f64,
+    /// Speed saturation (m/s); 0 = none.
+    pub v_max: f64,
+    /// Vehicle–vehicle link, ξ already scaled.
+    pub vehicle: LinkParams,
+    /// Vehicle–leader link, ξ already scaled.
+    pub leader_link: LinkParams,
+    /// Followers' repulsion.
+    pub repulsion: Repulsion,
+    /// Leader's repulsion.
+    pub leader_repulsion: Repulsion,
+    /// Uniform random force bounds per component (N), when on.
+    pub random: Option<(f64, f64)>,
+}
+
+/// The robots' state, struct-of-arrays, leader at index 0.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct State {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub heading: Vec<f64>,
+}
+
+/// A running simulation.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    scenario: Scenario,
+    world: Arc<World>,
+    field: Arc<DistanceField>,
+    params: StepParams,
+    sonar: SonarParams,
+    leader_is_body: bool,
+    radius: Vec<f64>,
+    state: State,
+    initial: State,
+    driver: LeaderDriver,
+    time: f64,
+    steps: u64,
+    // Scratch, reused every step.
+    force: Vec<[f64; 2]>,
+    repulsion: Vec<[f64; 2]>,
+    readings: Vec<f64>,
+    nearest: Vec<f64>,
+    clearance: Vec<f64>,
+    random_rngs: Vec<Pcg64>,
+    sonar_rngs: Vec<Pcg64>,
+    tracker: Tracker,
+    warnings: Vec<String>,
+}
+
+impl Simulation {
+    /// The scenario this simulation runs (after overrides).
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+    /// Per-step parameters.
+    pub fn params(&self) -> &StepParams {
+        &self.params
+    }
+    /// Warnings raised while building (e.g. robots placed on top of each other).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Steps taken since the start (or the last reset).
+    pub fn steps_taken(&self) -> u64 {
+        self.steps
+    }
+    /// Whether the leader is a robot (body row 0) rather than a virtual point.
+    pub fn leader_is_body(&self) -> bool {
+        self.leader_is_body
+    }
+    /// Followers.
+    pub fn n_followers(&self) -> usize {
+        self.state.x.len() - 1
+    }
+    /// Bodies (followers, and the leader when it is a robot).
+    pub fn n_bodies(&self) -> usize {
+        self.state.x.len() - usize::from(!self.leader_is_body)
+    }
+    fn first_body(&self) -> usize {
+        usize::from(!self.leader_is_body)
+    }
+    fn rows(&self, a: &[f64], b: &[f64]) -> Vec<[f64; 2]> {
+        let f = self.first_body();
+        a[f..].iter().zip(&b[f..]).map(|(&x, &y)| [x, y]).collect()
+    }
+    /// Body centres (m); the leader robot is row 0.
+    pub fn positions(&self) -> Vec<[f64; 2]> {
+        self.rows(&self.state.x, &self.state.y)
+    }
+    /// Body velocities (m/s).
+    pub fn velocities(&self) -> Vec<[f64; 2]> {
+        self.rows(&self.state.vx, &self.state.vy)
+    }
+    /// Body headings (rad).
+    pub fn headings(&self) -> Vec<f64> {
+        self.state.heading[self.first_body()..].to_vec()
+    }
+    /// Body radii (m).
+    pub fn radii(&self) -> Vec<f64> {
+        self.radius[self.first_body()..].to_vec()
+    }
+    /// The leader's position, robot or virtual (m).
+    pub fn leader_position(&self) -> [f64; 2] {
+        [self.state.x[0], self.state.y[0]]
+    }
+    /// The leader's velocity (m/s).
+    pub fn leader_velocity(&self) -> [f64; 2] {
+        [self.state.vx[0], self.state.vy[0]]
+    }
+    /// Sonar readings of the last step, `n_bodies × n_bearings` row-major (m from the
+    /// boundary; `f64::INFINITY` for no echo).
+    pub fn sonar_readings(&self) -> &[f64] {
+        &self.readings[self.first_body() * self.sonar.len()..]
+    }
+    /// Number of sonar bearings.
+    pub fn n_bearings(&self) -> usize {
+        self.sonar.len()
+    }
+    /// The leader's driver (path and operator command).
+    pub fn driver(&self) -> &LeaderDriver {
+        &self.driver
+    }
+    /// Operator input: the leader follows this velocity (m/s) until a new path is set.
+    ///
+    /// A non-finite component is refused, and the command left unchanged.
+    pub fn set_leader_velocity(&mut self, v: [f64; 2]) -> Result<(), crate::Error> {
+        if !(v[0].is_finite() && v[1].is_finite()) {
+            return Err(crate::error::ScenarioError::Override(format!("leader velocity {v:?} is not finite")).into());
+        }
+        self.driver.set_velocity(v);
+        Ok(())
+    }
+    /// Gives the leader a new waypoint path (m), ending any operator override.
+    pub fn set_leader_path(&mut self, path: Vec<[f64; 2]>) -> Result<(), crate::Error> {
+        if let Some(p) = path.iter().find(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return Err(crate::error::ScenarioError::Override(format!("leader path point {p:?} is not finite")).into());
+        }
+        self.driver.set_path(path);
+        Ok(())
+    }
+
+    /// The metrics so far.
+    pub fn metrics(&self) -> Metrics {
+        self.tracker.report(self)
+    }
+
+    /// Whether every follower is inside `[goal]` (false without a goal or followers).
+    pub fn all_arrived(&self) -> bool {
+        match (&self.scenario.goal, self.n_followers()) {
+            (Some(g), n) if n > 0 => {
+                (1..=n).all(|i| (self.state.x[i] - g.center[0]).hypot(self.state.y[i] - g.center[1]) <= g.radius)
+            }
+            _ => false,
+        }
+    }
+
+    /// Runs `n` steps, stopping early when `[sim] stop_when_arrived` holds; returns the
+    /// number of steps taken.
+    pub fn run(&mut self, n: u64) -> u64 {
+        let stop = self.scenario.sim.stop_when_arrived;
+        for k in 0..n {
+            if stop && self.all_arrived() {
+                return k;
+            }
+            self.step();
+        }
+        n
+    }
+}

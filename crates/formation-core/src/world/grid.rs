@@ -1,0 +1,230 @@
+//! The occupancy grid: the static map every sensor and metric reads.
+//!
+//! Cells are square, `resolution` metres a side. Cell `(cx, cy)` covers
+//! `[x0 + cx·h, x0 + (cx+1)·h) × [y0 + cy·h, y0 + (cy+1)·h)` where `(x0, y0)` is the
+//! world position of the lower-left corner: world y points up, so row `cy = 0` is the
+//! bottom row (image loaders flip their rows). Everything outside the grid counts as
+//! occupied: the world is bounded (thesis 2.2).
+
+/// What a map file says about one cell, before the `unknown` policy is applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cell {
+    /// Free space.
+    Free,
+    /// An obstacle.
+    Occupied,
+    /// Unknown (ROS maps, Moving AI): becomes free or occupied by `[world] unknown`.
+    Unknown,
+}
+
+/// A map as a loader produces it: cells row-major from the bottom row, y up.
+#[derive(Debug, Clone)]
+pub struct RawGrid {
+    /// Cells per row.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Metres per cell.
+    pub resolution: f64,
+    /// World position (m) of the lower-left corner of cell (0, 0).
+    pub origin: [f64; 2],
+    /// `width × height` cells, row-major, row 0 at the bottom.
+    pub cells: Vec<Cell>,
+}
+
+/// Cell counts of a map as loaded, before the unknown policy (`validate --json`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CellCounts {
+    /// Cells that are obstacles in the file.
+    pub occupied: usize,
+    /// Cells that are free in the file.
+    pub free: usize,
+    /// Cells the file marks unknown.
+    pub unknown: usize,
+}
+
+/// The occupancy grid with the unknown policy applied: each cell free or occupied.
+#[derive(Debug, Clone)]
+pub struct OccupancyGrid {
+    width: usize,
+    height: usize,
+    resolution: f64,
+    origin: [f64; 2],
+    occupied: Vec<bool>,
+    counts: CellCounts,
+}
+
+impl OccupancyGrid {
+    /// Applies the unknown policy to a loaded map.
+    pub fn from_raw(raw: RawGrid, unknown_is_obstacle: bool) -> Self {
+        let mut counts = CellCounts::default();
+        let occupied = raw
+            .cells
+            .iter()
+            .map(|c| match c {
+                Cell::Free => {
+                    counts.free += 1;
+                    false
+                }
+                Cell::Occupied => {
+                    counts.occupied += 1;
+                    true
+                }
+                Cell::Unknown => {
+                    counts.unknown += 1;
+                    unknown_is_obstacle
+                }
+            })
+            .collect();
+        Self { width: raw.width, height: raw.height, resolution: raw.resolution, origin: raw.origin, occupied, counts }
+    }
+
+    /// A grid of the given size with every cell free.
+    pub fn empty(width: usize, height: usize, resolution: f64, origin: [f64; 2]) -> Self {
+        Self::from_raw(RawGrid { width, height, resolution, origin, cells: vec![Cell::Free; width * height] }, true)
+    }
+
+    /// Cells per row.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+    /// Rows.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+    /// Metres per cell.
+    pub fn resolution(&self) -> f64 {
+        self.resolution
+    }
+    /// World position (m) of the lower-left corner.
+    pub fn origin(&self) -> [f64; 2] {
+        self.origin
+    }
+    /// World position (m) of the upper-right corner.
+    pub fn upper(&self) -> [f64; 2] {
+        [self.origin[0] + self.width as f64 * self.resolution, self.origin[1] + self.height as f64 * self.resolution]
+    }
+    /// Counts as the file gave them (unknown cells counted apart).
+    pub fn counts(&self) -> CellCounts {
+        self.counts
+    }
+    /// Occupied cells after the unknown policy.
+    pub fn occupied_count(&self) -> usize {
+        self.occupied.iter().filter(|&&o| o).count()
+    }
+
+    /// Whether cell `(cx, cy)` is an obstacle; cells outside the grid are.
+    #[inline]
+    pub fn is_occupied(&self, cx: i64, cy: i64) -> bool {
+        if cx < 0 || cy < 0 || cx >= self.width as i64 || cy >= self.height as i64 {
+            return true;
+        }
+        self.occupied[cy as usize * self.width + cx as usize]
+    }
+
+    /// Marks cell `(cx, cy)` (inside the grid) occupied or free.
+    pub fn set_occupied(&mut self, cx: usize, cy: usize, occupied: bool) {
+        self.occupied[cy * self.width + cx] = occupied;
+    }
+
+    /// The cell holding world point `p`, possibly outside the grid.
+    #[inline]
+    pub fn cell_of(&self, p: [f64; 2]) -> (i64, i64) {
+        (
+            ((p[0] - self.origin[0]) / self.resolution).floor() as i64,
+            ((p[1] - self.origin[1]) / self.resolution).floor() as i64,
+        )
+    }
+
+    /// World position of the centre of cell `(cx, cy)`.
+    #[inline]
+    pub fn cell_center(&self, cx: i64, cy: i64) -> [f64; 2] {
+        [self.origin[0] + (cx as f64 + 0.5) * self.resolution, self.origin[1] + (cy as f64 + 0.5) * self.resolution]
+    }
+
+    /// Row-major occupancy, row 0 at the bottom.
+    pub fn cells(&self) -> &[bool] {
+        &self.occupied
+    }
+
+    /// Exact distance (m) from `p` to the nearest occupied cell or the grid's edge,
+    /// searching only up to `max` metres; `None` when nothing is that close.
+    ///
+    /// The distance is to the cell squares, not their centres; a point inside an
+    /// occupied cell (or outside the grid) is at distance 0.
+    pub fn distance_within(&self, p: [f64; 2], max: f64) -> Option<f64> {
+        let h = self.resolution;
+        let (ox, oy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
+        let edge = ox.min(oy).min(self.width as f64 * h - ox).min(self.height as f64 * h - oy);
+        let mut best = if edge <= max { edge.max(0.0) } else { f64::INFINITY };
+        if best == 0.0 {
+            return Some(0.0);
+        }
+        let reach = best.min(max);
+        let (cx0, cy0) = (((ox - reach) / h).floor() as i64, ((oy - reach) / h).floor() as i64);
+        let (cx1, cy1) = (((ox + reach) / h).floor() as i64, ((oy + reach) / h).floor() as i64);
+        for cy in cy0.max(0)..=cy1.min(self.height as i64 - 1) {
+            let dy = axis_gap(oy, cy as f64 * h, h);
+            if dy >= best {
+                continue;
+            }
+            let row = cy as usize * self.width;
+            for cx in cx0.max(0)..=cx1.min(self.width as i64 - 1) {
+                if self.occupied[row + cx as usize] {
+                    let dx = axis_gap(ox, cx as f64 * h, h);
+                    let d = (dx * dx + dy * dy).sqrt();
+                    if d < best {
+                        best = d;
+                    }
+                }
+            }
+        }
+        (best <= max).then_some(best)
+    }
+}
+
+/// Distance along one axis from coordinate `x` to the interval `[lo, lo + h]`.
+#[inline]
+fn axis_gap(x: f64, lo: f64, h: f64) -> f64 {
+    (lo - x).max(x - (lo + h)).max(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid_with(cells: &[(usize, usize)]) -> OccupancyGrid {
+        let mut g = OccupancyGrid::empty(20, 10, 0.5, [-1.0, 2.0]);
+        for &(x, y) in cells {
+            g.set_occupied(x, y, true);
+        }
+        g
+    }
+
+    #[test]
+    fn world_cell_round_trip_with_origin() {
+        let g = grid_with(&[]);
+        for cx in 0..20 {
+            for cy in 0..10 {
+                assert_eq!(g.cell_of(g.cell_center(cx, cy)), (cx, cy));
+            }
+        }
+        assert_eq!(g.cell_of([-1.0, 2.0]), (0, 0));
+        assert_eq!(g.cell_of([-1.01, 2.0]), (-1, 0));
+        assert!(g.is_occupied(-1, 0) && g.is_occupied(0, 10) && !g.is_occupied(0, 0));
+    }
+
+    #[test]
+    fn distance_to_cell_squares_and_edges() {
+        let g = grid_with(&[(10, 5)]); // square [4, 4.5] x [4.5, 5]
+        let d = g.distance_within([3.0, 4.75], 10.0).unwrap();
+        assert!((d - 1.0).abs() < 1e-12, "{d}");
+        let d = g.distance_within([3.5, 3.5], 10.0).unwrap();
+        assert!((d - (0.5f64 * 0.5 + 1.0).sqrt()).abs() < 1e-12, "{d}");
+        // The left edge of the grid is 0.2 m away.
+        let d = g.distance_within([-0.8, 4.0], 10.0).unwrap();
+        assert!((d - 0.2).abs() < 1e-12);
+        assert_eq!(g.distance_within([4.2, 4.7], 1.0), Some(0.0));
+        assert_eq!(g.distance_within([3.0, 4.75], 0.5), None);
+    }
+}

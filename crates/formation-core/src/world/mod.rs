@@ -1,0 +1,60 @@
+//! Worlds: the occupancy grid, its loaders and the geometry queries on it.
+
+pub mod bitmap;
+pub mod distance;
+pub mod geometry;
+pub mod grid;
+pub mod raycast;
+
+use std::path::Path;
+
+pub use bitmap::{Role, Spawn};
+pub use geometry::ObstacleShapes;
+pub use grid::{Cell, CellCounts, OccupancyGrid, RawGrid};
+pub use raycast::Caster;
+
+use crate::error::WorldError;
+
+/// A loaded world: the grid, its parry geometry, and the robots its pixels place.
+#[derive(Debug, Clone)]
+pub struct World {
+    /// The occupancy grid (unknown policy applied).
+    pub grid: OccupancyGrid,
+    /// The same obstacles as parry shapes.
+    pub shapes: ObstacleShapes,
+    /// Robots placed by coloured pixels (bitmaps only), row-major from the top-left.
+    pub spawns: Vec<Spawn>,
+}
+
+impl World {
+    /// Loads a map file, choosing the format by its extension: `.png`, `.bmp`, `.ppm` are
+    /// palette bitmaps at `resolution` m/pixel.
+    pub fn load(path: &Path, resolution: f64, unknown_is_obstacle: bool) -> Result<Self, WorldError> {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let (raw, spawns) = match ext.as_str() {
+            "png" | "bmp" | "ppm" => {
+                let b = bitmap::load_bitmap(path, resolution)?;
+                (b.grid, b.spawns)
+            }
+            _ => {
+                return Err(WorldError::Format {
+                    path: path.into(),
+                    line: None,
+                    message: format!("unknown map format `.{ext}` (expected .png, .bmp or .ppm)"),
+                });
+            }
+        };
+        Ok(Self::from_grid(OccupancyGrid::from_raw(raw, unknown_is_obstacle), spawns))
+    }
+
+    /// A world around an existing grid.
+    pub fn from_grid(grid: OccupancyGrid, spawns: Vec<Spawn>) -> Self {
+        let shapes = ObstacleShapes::new(&grid);
+        Self { grid, shapes, spawns }
+    }
+
+    /// Exact distance (m) from `p` to the nearest obstacle or world edge (0 inside one).
+    pub fn clearance(&self, p: [f64; 2]) -> f64 {
+        self.shapes.distance(p)
+    }
+}

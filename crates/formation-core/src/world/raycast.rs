@@ -1,0 +1,148 @@
+//! Ray casting against the occupancy grid, for the sonar (thesis 3.1).
+//!
+//! Two casters give the same answer: [`cast_dda`], an Amanatides–Woo grid traversal that
+//! visits only the cells the ray crosses and stops at the first occupied one (the default:
+//! it is the faster, see `benches/`), and [`ObstacleShapes::cast`] through parry, the
+//! geometric source of truth that tests check the traversal against.
+
+use super::geometry::ObstacleShapes;
+use super::grid::OccupancyGrid;
+
+/// Which caster the sonar uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Caster {
+    /// The grid traversal.
+    #[default]
+    Dda,
+    /// parry's ray cast on the obstacle compound.
+    Parry,
+}
+
+/// Distance along the unit direction `dir` from `origin` to the first occupied cell or the
+/// grid's edge, if it is at most `max` metres; 0 when `origin` is itself inside one.
+pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64) -> Option<f64> {
+    let h = grid.resolution();
+    let o = grid.origin();
+    let (px, py) = (origin[0] - o[0], origin[1] - o[1]);
+    let (mut cx, mut cy) = ((px / h).floor() as i64, (py / h).floor() as i64);
+    if grid.is_occupied(cx, cy) {
+        return Some(0.0);
+    }
+    let step_x: i64 = if dir[0] > 0.0 { 1 } else { -1 };
+    let step_y: i64 = if dir[1] > 0.0 { 1 } else { -1 };
+    // Time to cross the next vertical (x) and horizontal (y) cell boundary, computed from
+    // the boundary's index each time so that no error accumulates along long rays.
+    let t_at = |c: i64, step: i64, p: f64, d: f64| -> f64 {
+        if d == 0.0 {
+            f64::INFINITY
+        } else {
+            let boundary = (c + i64::from(step > 0)) as f64 * h;
+            (boundary - p) / d
+        }
+    };
+    let mut tx = t_at(cx, step_x, px, dir[0]);
+    let mut ty = t_at(cy, step_y, py, dir[1]);
+    loop {
+        let t = if tx < ty {
+            cx += step_x;
+            let t = tx;
+            tx = t_at(cx, step_x, px, dir[0]);
+            t
+        } else {
+            cy += step_y;
+            let t = ty;
+            ty = t_at(cy, step_y, py, dir[1]);
+            t
+        };
+        if t > max {
+            return None;
+        }
+        if grid.is_occupied(cx, cy) {
+            return Some(t.max(0.0));
+        }
+    }
+}
+
+/// Casts with the chosen caster.
+#[inline]
+pub fn cast(
+    caster: Caster,
+    grid: &OccupancyGrid,
+    shapes: &ObstacleShapes,
+    origin: [f64; 2],
+    dir: [f64; 2],
+    max: f64,
+) -> Option<f64> {
+    match caster {
+        Caster::Dda => cast_dda(grid, origin, dir, max),
+        Caster::Parry => shapes.cast(origin, dir, max),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn room() -> OccupancyGrid {
+        // 60 x 40 cells of 0.1 m: a wall at cx = 40 (x in [4.0, 4.1]), a block, random dots.
+        let mut g = OccupancyGrid::empty(60, 40, 0.1, [1.0, -2.0]);
+        for cy in 0..40 {
+            g.set_occupied(40, cy, true);
+        }
+        for cx in 10..15 {
+            for cy in 25..30 {
+                g.set_occupied(cx, cy, true);
+            }
+        }
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        for _ in 0..60 {
+            g.set_occupied(rng.random_range(0..60), rng.random_range(0..40), true);
+        }
+        g
+    }
+
+    #[test]
+    fn reading_against_a_known_wall() {
+        let mut g = OccupancyGrid::empty(60, 40, 0.1, [1.0, -2.0]);
+        for cy in 0..40 {
+            g.set_occupied(40, cy, true); // wall face at x = 1.0 + 4.0 = 5.0
+        }
+        let d = cast_dda(&g, [2.25, 0.0], [1.0, 0.0], 10.0).unwrap();
+        assert!((d - 2.75).abs() < 1e-9, "{d}");
+        // At 30° the path to the face is 2.75 / cos 30°.
+        let a = 30f64.to_radians();
+        let d = cast_dda(&g, [2.25, -1.0], [a.cos(), a.sin()], 10.0).unwrap();
+        assert!((d - 2.75 / a.cos()).abs() < 1e-9, "{d}");
+        assert_eq!(cast_dda(&g, [2.25, 0.0], [1.0, 0.0], 2.0), None);
+        // Away from the wall the grid's left edge (x = 1.0) is the hit.
+        let d = cast_dda(&g, [2.25, 0.0], [-1.0, 0.0], 10.0).unwrap();
+        assert!((d - 1.25).abs() < 1e-9);
+        assert_eq!(cast_dda(&g, [5.05, 0.0], [1.0, 0.0], 10.0), Some(0.0));
+    }
+
+    #[test]
+    fn dda_agrees_with_parry_on_random_rays() {
+        let g = room();
+        let shapes = ObstacleShapes::new(&g);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut hits = 0;
+        for _ in 0..5000 {
+            let o = [rng.random_range(1.0..7.0), rng.random_range(-2.0..2.0)];
+            let a: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let dir = [a.cos(), a.sin()];
+            let max = rng.random_range(0.5..8.0);
+            let dda = cast_dda(&g, o, dir, max);
+            let parry = shapes.cast(o, dir, max);
+            match (dda, parry) {
+                (Some(a), Some(b)) => {
+                    hits += 1;
+                    assert!((a - b).abs() < 1e-9, "origin {o:?} dir {dir:?}: dda {a} parry {b}")
+                }
+                (None, None) => {}
+                other => panic!("origin {o:?} dir {dir:?} max {max}: {other:?}"),
+            }
+        }
+        assert!(hits > 2000, "only {hits} rays hit: the test would not discriminate");
+    }
+}

@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""Regenerates the bundled bitmap worlds (standard library only).
+
+Each world is drawn from primitives in metres (rectangles, discs, polygons), rasterised at
+its resolution (a pixel is an obstacle when its centre is inside a shape), and written as
+an 8-bit RGB PNG with the palette of DESIGN §3. Run from anywhere:
+
+    python3 worlds/make_worlds.py
+"""
+import math
+import os
+import struct
+import zlib
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+BLACK, WHITE, RED, GREEN = (0, 0, 0), (255, 255, 255), (255, 0, 0), (0, 255, 0)
+
+
+def write_png(path, pixels):
+    h, w = len(pixels), len(pixels[0])
+    raw = b"".join(b"\x00" + bytes(c for px in row for c in px) for row in pixels)
+
+    def chunk(kind, data):
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
+
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+    png += chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
+    with open(path, "wb") as f:
+        f.write(png)
+
+
+def rect(x0, y0, x1, y1):
+    return lambda x, y: x0 <= x <= x1 and y0 <= y <= y1
+
+
+def disc(cx, cy, r):
+    return lambda x, y: (x - cx) ** 2 + (y - cy) ** 2 <= r * r
+
+
+def polygon(*pts):
+    def inside(x, y):
+        c = False
+        for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1]):
+            if (ay > y) != (by > y) and x < (bx - ax) * (y - ay) / (by - ay) + ax:
+                c = not c
+        return c
+
+    return inside
+
+
+def world(name, width_m, height_m, res, shapes, leader, followers, folder="thesis"):
+    """Draws a world; `leader` and `followers` are positions in metres (y up)."""
+    w, h = round(width_m / res), round(height_m / res)
+    pixels = []
+    for row in range(h):
+        y = (h - row - 0.5) * res
+        pixels.append([BLACK if any(s((col + 0.5) * res, y) for s in shapes) else WHITE for col in range(w)])
+
+    def put(p, colour):
+        col, row = int(p[0] / res), h - 1 - int(p[1] / res)
+        assert pixels[row][col] == WHITE, f"{name}: robot at {p} is not on free space"
+        pixels[row][col] = colour
+
+    if leader is not None:
+        put(leader, RED)
+    for p in followers:
+        put(p, GREEN)
+    os.makedirs(os.path.join(HERE, folder), exist_ok=True)
+    write_png(os.path.join(HERE, folder, name + ".png"), pixels)
+
+
+def ring(center, radius, count, phase=0.0):
+    return [
+        (center[0] + radius * math.cos(phase + 2 * math.pi * k / count),
+         center[1] + radius * math.sin(phase + 2 * math.pi * k / count))
+        for k in range(count)
+    ]
+
+
+def main():
+    # Tests 1-5: open 30 m x 30 m arenas, the leader in the middle.
+    c = (15.0, 15.0)
+    world("open7", 30, 30, 0.1, [], c, ring(c, 4.0, 4, 0.3) + ring(c, 7.5, 3, 1.0))
+    world("open12", 30, 30, 0.1, [], (6.0, 15.0), ring((6.0, 15.0), 3.0, 5, 0.2) + ring((6.0, 15.0), 5.5, 7, 0.5))
+    world("open2", 30, 30, 0.1, [], c, [(19.0, 15.0), (15.0, 21.0)])
+    world("open22", 30, 30, 0.1, [], c, ring(c, 3.5, 7, 0.1) + ring(c, 7.0, 15, 0.4))
+    # Test 8: a 40 m x 20 m obstacle field with three shapes (Figure 4.3).
+    field = [
+        rect(13.0, 11.5, 17.0, 16.0),
+        disc(25.0, 6.0, 2.5),
+        polygon((29.0, 20.0), (33.0, 20.0), (31.0, 13.5)),
+    ]
+    lead = (6.0, 10.0)
+    world("test08", 40, 20, 0.1, field, lead, [(2.0, 7.0), (2.0, 13.0), (4.0, 4.5), (4.0, 15.5)])
+    world("test08_single", 40, 20, 0.1, field, lead, [(2.0, 10.0)])
+
+
+if __name__ == "__main__":
+    main()
