@@ -27,19 +27,33 @@ impl Scenario {
             line: e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1),
             message: one_line(e.message()),
         };
-        let mut scenario: Scenario = if overrides.is_empty() {
-            toml::from_str(text).map_err(parse_error)?
-        } else {
-            let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
-            for (key, value) in overrides {
-                apply_override(&mut table, key, value)?;
-            }
-            Scenario::deserialize(toml::Value::Table(table)).map_err(|e| ScenarioError::Parse {
-                file: format!("{name} (with --set)"),
-                line: None,
-                message: one_line(e.message()),
-            })?
-        };
+        if !overrides.is_empty() {
+            let table: toml::Table = toml::from_str(text).map_err(parse_error)?;
+            return Self::from_table(table, &format!("{name} (with --set)"), base_dir, overrides);
+        }
+        // Straight from the text, so that errors carry line numbers.
+        let mut scenario: Scenario = toml::from_str(text).map_err(parse_error)?;
+        scenario.base_dir = base_dir.to_path_buf();
+        scenario.source = name.to_string();
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Builds a scenario from an already parsed TOML table (Python dicts), with overrides.
+    pub fn from_table(
+        mut table: toml::Table,
+        name: &str,
+        base_dir: &Path,
+        overrides: &[(String, String)],
+    ) -> Result<Self, ScenarioError> {
+        for (key, value) in overrides {
+            apply_override(&mut table, key, value)?;
+        }
+        let mut scenario = Scenario::deserialize(toml::Value::Table(table)).map_err(|e| ScenarioError::Parse {
+            file: name.to_string(),
+            line: None,
+            message: one_line(e.message()),
+        })?;
         scenario.base_dir = base_dir.to_path_buf();
         scenario.source = name.to_string();
         scenario.validate()?;

@@ -131,6 +131,11 @@ impl Simulation {
     pub fn positions(&self) -> Vec<[f64; 2]> {
         self.rows(&self.state.x, &self.state.y)
     }
+    /// Holonomic points (m): where the control force applies (2.23). For holonomic robots
+    /// this is the body centre.
+    pub fn hp_positions(&self) -> Vec<[f64; 2]> {
+        self.positions()
+    }
     /// Body velocities (m/s).
     pub fn velocities(&self) -> Vec<[f64; 2]> {
         self.rows(&self.state.vx, &self.state.vy)
