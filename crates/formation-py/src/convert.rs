@@ -1,0 +1,151 @@
+//! Conversions from Python values: dicts to TOML tables (`Simulation.from_dict`, overrides)
+//! and array-likes to points (`set_leader_path`, `set_leader_velocity`).
+
+use numpy::PyReadonlyArrayDyn;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+/// Converts a Python value to a TOML value; `key` is the dotted path, for messages.
+///
+/// `bool`, `int`, `float`, `str`, `os.PathLike` (as a string), dicts with string keys,
+/// lists and tuples; anything with `tolist()` (NumPy arrays and scalars) is converted
+/// through it. `None` has no TOML spelling: leave the key out instead.
+pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    let name = if key.is_empty() { "the value" } else { key };
+    // `bool` before `int`: in Python a bool is an int.
+    if let Ok(b) = value.cast::<PyBool>() {
+        return Ok(toml::Value::Boolean(b.is_true()));
+    }
+    if value.is_instance_of::<PyInt>() {
+        return match value.extract::<i64>() {
+            Ok(i) => Ok(toml::Value::Integer(i)),
+            Err(_) => Err(PyValueError::new_err(format!("{name}: integer {value} does not fit in 64 bits"))),
+        };
+    }
+    if value.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(value.extract::<f64>()?));
+    }
+    if let Ok(s) = value.cast::<PyString>() {
+        return Ok(toml::Value::String(s.to_str()?.to_string()));
+    }
+    if let Ok(d) = value.cast::<PyDict>() {
+        return Ok(toml::Value::Table(dict_to_table(d, key)?));
+    }
+    if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
+        let items = value
+            .try_iter()?
+            .enumerate()
+            .map(|(i, item)| to_toml(&item?, &format!("{key}[{i}]")))
+            .collect::<PyResult<Vec<_>>>()?;
+        return Ok(toml::Value::Array(items));
+    }
+    if value.hasattr("__fspath__")? {
+        let os = value.py().import("os")?;
+        let path = os.call_method1("fspath", (value,))?;
+        if let Ok(s) = path.cast::<PyString>() {
+            return Ok(toml::Value::String(s.to_str()?.to_string()));
+        }
+    }
+    if value.hasattr("tolist")? {
+        let plain = value.call_method0("tolist")?;
+        // Guard against a `tolist` that returns an object of the same kind forever.
+        if !plain.is(value) && !plain.hasattr("tolist")? {
+            return to_toml(&plain, key);
+        }
+    }
+    let kind = value.get_type().name()?;
+    let hint = if value.is_none() { " (leave the key out to use the default)" } else { "" };
+    Err(PyTypeError::new_err(format!("{name}: a value of type {kind} has no TOML equivalent{hint}")))
+}
+
+/// Converts a dict with string keys to a TOML table.
+pub fn dict_to_table(d: &Bound<'_, PyDict>, prefix: &str) -> PyResult<toml::Table> {
+    let mut table = toml::Table::new();
+    for (k, v) in d.iter() {
+        let Ok(k) = k.cast::<PyString>() else {
+            let kind = k.get_type().name()?;
+            let at = if prefix.is_empty() { String::new() } else { format!(" in `{prefix}`") };
+            return Err(PyTypeError::new_err(format!("scenario keys must be str, got {kind} ({k}){at}")));
+        };
+        let k = k.to_str()?.to_string();
+        let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        table.insert(k, to_toml(&v, &path)?);
+    }
+    Ok(table)
+}
+
+/// An override `value` as the TOML text the core's `KEY=VALUE` parser reads: strings are
+/// quoted, bools lowercase, numbers exact (shortest round-trip).
+pub fn override_text(value: &Bound<'_, PyAny>, key: &str) -> PyResult<String> {
+    Ok(to_toml(value, key)?.to_string())
+}
+
+/// Reads an array-like of real numbers as a float64 array; `what` names the argument and
+/// `expected` the shape, for messages. Non-numeric data is a `TypeError`; ragged nesting a
+/// `ValueError`.
+fn real_array<'py>(value: &Bound<'py, PyAny>, what: &str, expected: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+    let py = value.py();
+    let np = py.import("numpy")?;
+    let array = np.call_method1("asarray", (value,)).map_err(|e| {
+        if e.is_instance_of::<PyValueError>(py) {
+            PyValueError::new_err(format!("{what}: expected an array of shape {expected}: {}", e.value(py)))
+        } else {
+            PyTypeError::new_err(format!("{what}: expected an array of shape {expected}: {}", e.value(py)))
+        }
+    })?;
+    let dtype = array.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u") {
+        return Err(PyTypeError::new_err(format!(
+            "{what}: expected real numbers (a float or integer array of shape {expected}), got dtype {}",
+            dtype.str()?
+        )));
+    }
+    let array = array.call_method1("astype", ("float64",))?;
+    array.extract::<PyReadonlyArrayDyn<'py, f64>>()
+}
+
+fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!("({})", shape.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// A 2-vector from a sequence or array of two real numbers.
+pub fn vector2(value: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 2]> {
+    let array = real_array(value, what, "(2,)")?;
+    let view = array.as_array();
+    if view.shape() != [2] {
+        return Err(PyValueError::new_err(format!("{what}: expected shape (2,), got {}", shape_text(view.shape()))));
+    }
+    let flat: Vec<f64> = view.iter().copied().collect();
+    let v = [flat[0], flat[1]];
+    if !(v[0].is_finite() && v[1].is_finite()) {
+        return Err(PyValueError::new_err(format!("{what}: expected finite numbers, got [{}, {}]", v[0], v[1])));
+    }
+    Ok(v)
+}
+
+/// Points from a (K, 2) array-like; an empty sequence is no points.
+pub fn points(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 2]>> {
+    let array = real_array(value, what, "(K, 2)")?;
+    let view = array.as_array();
+    if view.is_empty() && view.ndim() == 1 {
+        return Ok(Vec::new());
+    }
+    if view.ndim() != 2 || view.shape()[1] != 2 {
+        return Err(PyValueError::new_err(format!("{what}: expected shape (K, 2), got {}", shape_text(view.shape()))));
+    }
+    // Logical (row-major) order whatever the strides.
+    let flat: Vec<f64> = view.iter().copied().collect();
+    let out: Vec<[f64; 2]> = flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+    if let Some((k, p)) = out.iter().enumerate().find(|(_, p)| !(p[0].is_finite() && p[1].is_finite())) {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected finite numbers, got [{}, {}] in row {k}",
+            p[0], p[1]
+        )));
+    }
+    Ok(out)
+}

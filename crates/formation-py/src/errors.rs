@@ -1,0 +1,113 @@
+//! The exception tree and the mapping of core errors onto it.
+//!
+//! `FormationError(Exception)` is the root; `ScenarioError` and `WorldError` are also
+//! `ValueError`s (bad configuration is a bad value). A scenario or map file that does not
+//! exist raises the builtin `FileNotFoundError` (other I/O failures the matching `OSError`
+//! subclass), with `filename` set, so that `except FileNotFoundError` works as everywhere
+//! else in Python.
+
+use std::path::Path;
+
+use formation_core::{Error, ScenarioError, WorldError};
+use pyo3::exceptions::{PyException, PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyTuple, PyType};
+
+/// Where the exception classes live once the module has created them.
+static FORMATION_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static SCENARIO_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static WORLD_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// The public module the classes say they belong to (`formation.ScenarioError`).
+const PUBLIC_MODULE: &str = "formation";
+
+/// Creates a class `name(*bases)` with a docstring, as `type(name, bases, dict)` would.
+fn new_class<'py>(
+    py: Python<'py>,
+    name: &str,
+    bases: &[Bound<'py, PyType>],
+    doc: &str,
+) -> PyResult<Bound<'py, PyType>> {
+    let dict = PyDict::new(py);
+    dict.set_item("__module__", PUBLIC_MODULE)?;
+    dict.set_item("__doc__", doc)?;
+    let bases = PyTuple::new(py, bases)?;
+    let class = py.get_type::<PyType>().call1((name, bases, dict))?;
+    Ok(class.cast_into::<PyType>()?)
+}
+
+/// Creates the exception classes (once per process) and adds them to module `m`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    let root = FORMATION_ERROR.get_or_try_init(py, || {
+        new_class(
+            py,
+            "FormationError",
+            &[py.get_type::<PyException>()],
+            "Base class of the errors raised by formation.",
+        )
+        .map(Bound::unbind)
+    })?;
+    let value_error = py.get_type::<PyValueError>();
+    let scenario = SCENARIO_ERROR.get_or_try_init(py, || {
+        new_class(
+            py,
+            "ScenarioError",
+            &[root.bind(py).clone(), value_error.clone()],
+            "A scenario that cannot be read or is invalid: a TOML syntax error, an unknown key, \
+             an impossible value. The message names the file, key or line.",
+        )
+        .map(Bound::unbind)
+    })?;
+    let world = WORLD_ERROR.get_or_try_init(py, || {
+        new_class(
+            py,
+            "WorldError",
+            &[root.bind(py).clone(), value_error.clone()],
+            "A world (map) that cannot be used: a malformed file, a pixel colour outside the \
+             palette, a robot placed on an obstacle. The message names the file and pixel.",
+        )
+        .map(Bound::unbind)
+    })?;
+    m.add("FormationError", root.bind(py))?;
+    m.add("ScenarioError", scenario.bind(py))?;
+    m.add("WorldError", world.bind(py))?;
+    Ok(())
+}
+
+/// An instance of one of our classes, or a plain `ValueError` before the module is set up
+/// (which cannot happen once `import` has succeeded).
+fn raise(py: Python<'_>, class: &PyOnceLock<Py<PyType>>, message: String) -> PyErr {
+    match class.get(py) {
+        Some(t) => PyErr::from_type(t.bind(py).clone(), message),
+        None => PyValueError::new_err(message),
+    }
+}
+
+/// An `OSError` of the subclass matching `source` (e.g. `FileNotFoundError`), with `errno`,
+/// `strerror` and `filename` set when the operating system gave a code.
+fn os_error(py: Python<'_>, path: &Path, source: std::io::Error) -> PyErr {
+    let class = PyErr::from(std::io::Error::from(source.kind())).get_type(py);
+    let class = if class.is_subclass_of::<PyOSError>().unwrap_or(false) { class } else { py.get_type::<PyOSError>() };
+    match source.raw_os_error() {
+        Some(errno) => {
+            // "No such file or directory (os error 2)" → "No such file or directory".
+            let text = source.to_string();
+            let strerror = text.split(" (os error").next().unwrap_or(&text).to_string();
+            PyErr::from_type(class, (errno, strerror, path.display().to_string()))
+        }
+        None => PyErr::from_type(class, format!("{}: {source}", path.display())),
+    }
+}
+
+/// Maps a core error onto the exception tree.
+pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
+    match error {
+        Error::Scenario(ScenarioError::Io { path, source }) | Error::World(WorldError::Io { path, source }) => {
+            os_error(py, &path, source)
+        }
+        Error::Scenario(e) => raise(py, &SCENARIO_ERROR, e.to_string()),
+        Error::World(e) => raise(py, &WORLD_ERROR, e.to_string()),
+    }
+}

@@ -1,0 +1,20 @@
+//! Python bindings of formation-core: the native module `formation._formation`, wrapped by
+//! the pure-Python package `formation` (`python/formation/`).
+//!
+//! The module holds one class, `Simulation` (see [`simulation`]), and the exception tree
+//! (see [`errors`]). Built by maturin from the repository's root `pyproject.toml`.
+
+mod convert;
+mod errors;
+mod simulation;
+
+use pyo3::prelude::*;
+
+/// The native module; `import formation` re-exports everything in it.
+#[pymodule]
+fn _formation(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add_class::<simulation::PySimulation>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
