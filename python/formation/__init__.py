@@ -1,0 +1,32 @@
+"""formation: multi-robot formation control with artificial potential fields.
+
+A Rust engine (``formation._formation``) under a small Python package::
+
+    import formation
+    sim = formation.Simulation.from_file("worlds/thesis/test08.toml", seed=1)
+    sim.step(1000)                 # releases the GIL while stepping
+    sim.positions                  # float64 (N, 2), a copy; the leader robot is row 0
+    sim.metrics()                  # dict, the names of DESIGN §3
+
+Errors: ``FormationError`` is the root; ``ScenarioError`` and ``WorldError`` are also
+``ValueError``; a missing scenario or map file raises ``FileNotFoundError``.
+``formation.plot.plot(sim)`` draws a simulation with matplotlib (optional).
+"""
+
+from formation._formation import (
+    FormationError,
+    ScenarioError,
+    Simulation,
+    WorldError,
+    __version__,
+)
+from formation import plot
+
+__all__ = [
+    "FormationError",
+    "ScenarioError",
+    "Simulation",
+    "WorldError",
+    "__version__",
+    "plot",
+]
