@@ -1,0 +1,83 @@
+"""Shared fixtures: the repository, the release CLI, tiny bitmap worlds made on the fly."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import struct
+import subprocess
+import zlib
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+WORLDS = REPO / "worlds"
+TEST08 = WORLDS / "thesis" / "test08.toml"
+
+BLACK, WHITE, RED, GREEN = (0, 0, 0), (255, 255, 255), (255, 0, 0), (0, 255, 0)
+
+
+def write_png(path: Path, pixels: list[list[tuple[int, int, int]]]) -> Path:
+    """Writes an 8-bit RGB PNG (row 0 at the top) with the standard library only."""
+    h, w = len(pixels), len(pixels[0])
+    raw = b"".join(b"\x00" + bytes(c for px in row for c in px) for row in pixels)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
+
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+    png += chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
+    path.write_bytes(png)
+    return path
+
+
+def tiny_pixels(w: int = 40, h: int = 20) -> list[list[tuple[int, int, int]]]:
+    """A walled box with a 2×2 obstacle block in the top-left corner's inside, the leader
+    (red) left of centre and two followers (green)."""
+    px = [[WHITE] * w for _ in range(h)]
+    for x in range(w):
+        px[0][x] = px[h - 1][x] = BLACK
+    for y in range(h):
+        px[y][0] = px[y][w - 1] = BLACK
+    for y in (1, 2):
+        for x in (1, 2):
+            px[y][x] = BLACK
+    px[10][10] = RED
+    px[5][20] = GREEN
+    px[15][20] = GREEN
+    return px
+
+
+@pytest.fixture
+def tiny_world(tmp_path: Path) -> Path:
+    """A scenario file on a 40×20 px world at 0.5 m/px (20 m × 10 m): one leader, two
+    followers."""
+    write_png(tmp_path / "tiny.png", tiny_pixels())
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text(
+        '[world]\nmap = "tiny.png"\nresolution = 0.5\n\n'
+        "[leader]\npath = [[15.0, 5.0]]\n\n"
+        "[links.leader]\nd0 = 3.0\n\n[links.vehicle]\nd0 = 3.0\n"
+    )
+    return scenario
+
+
+@pytest.fixture(scope="session")
+def cli() -> Path:
+    """The release `formation-cli`, built with cargo when cargo is here (a no-op when it is
+    up to date, so it never lags behind the sources the Python module was built from);
+    `FORMATION_CLI` names another binary."""
+    if "FORMATION_CLI" in os.environ:
+        return Path(os.environ["FORMATION_CLI"])
+    exe = REPO / "target" / "release" / "formation-cli"
+    if shutil.which("cargo"):
+        subprocess.run(
+            ["cargo", "build", "--release", "--quiet", "-p", "formation-cli"],
+            cwd=REPO,
+            check=True,
+        )
+    if not exe.exists():
+        pytest.skip("no formation-cli binary and no cargo to build it")
+    return exe

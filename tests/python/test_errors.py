@@ -1,0 +1,119 @@
+"""The exception tree, and which error each kind of bad input raises."""
+
+from __future__ import annotations
+
+import errno
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import formation
+from formation import FormationError, ScenarioError, Simulation, WorldError
+
+from conftest import TEST08, tiny_pixels, write_png
+
+
+def test_tree():
+    assert issubclass(FormationError, Exception)
+    for cls in (ScenarioError, WorldError):
+        assert issubclass(cls, FormationError)
+        assert issubclass(cls, ValueError)
+        assert cls.__module__ == "formation"
+    assert not issubclass(ScenarioError, WorldError)
+    assert formation._formation.ScenarioError is ScenarioError
+
+
+def test_unknown_key_names_key_and_line(tiny_world: Path):
+    text = tiny_world.read_text() + "\n[robots]\nradiuss = 1.0\n"
+    with pytest.raises(ScenarioError, match=r"<string>:\d+:.*radiuss"):
+        Simulation.from_toml(text, base_dir=tiny_world.parent)
+    bad = tiny_world.with_name("bad.toml")
+    bad.write_text(text)
+    with pytest.raises(ScenarioError, match=r"bad\.toml:\d+:.*radiuss"):
+        Simulation.from_file(bad)
+    with pytest.raises(ScenarioError, match="wrld"):
+        Simulation.from_dict({"world": {"map": "tiny.png"}, "wrld": {}}, base_dir=tiny_world.parent)
+    with pytest.raises(ScenarioError, match="xii"):
+        Simulation.from_file(TEST08, overrides={"links.vehicle.xii": 0.4})
+
+
+def test_syntax_error():
+    with pytest.raises(ScenarioError, match=r"<string>:2"):
+        Simulation.from_toml('[world]\nmap = "a.png\n')
+
+
+def test_missing_world_table():
+    with pytest.raises(ScenarioError, match="world"):
+        Simulation.from_dict({"robots": {"radius": 0.3}})
+
+
+def test_negative_radius(tiny_world: Path):
+    with pytest.raises(ScenarioError, match=r"robots\.radius.*> 0"):
+        Simulation.from_file(tiny_world, overrides={"robots.radius": -0.25})
+    d = tomllib.loads(tiny_world.read_text())
+    d["robots"] = {"radius": -1}
+    with pytest.raises(ScenarioError, match=r"robots\.radius"):
+        Simulation.from_dict(d, base_dir=tiny_world.parent)
+
+
+def test_invalid_value_is_value_error(tiny_world: Path):
+    with pytest.raises(ValueError, match=r"links\.vehicle\.d1"):
+        Simulation.from_file(tiny_world, overrides={"links.vehicle.d1": 1.0})  # d1 <= d0
+
+
+def test_bad_override_key():
+    with pytest.raises(ScenarioError, match="empty key segment"):
+        Simulation.from_file(TEST08, overrides={"links..xi": 0.4})
+    with pytest.raises(TypeError, match="override keys"):
+        Simulation.from_file(TEST08, overrides={3: 0.4})  # type: ignore[dict-item]
+
+
+def test_missing_scenario_file(tmp_path: Path):
+    missing = tmp_path / "nope.toml"
+    with pytest.raises(FileNotFoundError) as info:
+        Simulation.from_file(missing)
+    assert info.value.errno == errno.ENOENT
+    assert info.value.filename == str(missing)
+    assert not isinstance(info.value, FormationError)
+
+
+def test_missing_map_file(tiny_world: Path):
+    (tiny_world.parent / "tiny.png").unlink()
+    with pytest.raises(FileNotFoundError) as info:
+        Simulation.from_file(tiny_world)
+    assert info.value.filename == str(tiny_world.parent / "tiny.png")
+    with pytest.raises(FileNotFoundError):
+        Simulation.from_toml(tiny_world.read_text(), base_dir=tiny_world.parent)
+
+
+def test_scenario_is_a_directory(tmp_path: Path):
+    with pytest.raises(IsADirectoryError):
+        Simulation.from_file(tmp_path)
+
+
+def test_bad_pixel_colour(tiny_world: Path):
+    px = tiny_pixels()
+    px[7][33] = (10, 20, 200)
+    write_png(tiny_world.parent / "tiny.png", px)
+    with pytest.raises(WorldError, match=r"tiny\.png: pixel \(33, 7\).*colour \(10, 20, 200\)"):
+        Simulation.from_file(tiny_world)
+
+
+def test_robot_on_obstacle(tiny_world: Path):
+    px = tiny_pixels()
+    px[10][11] = (0, 0, 0)  # right beside the leader: 0.25 m from its centre
+    write_png(tiny_world.parent / "tiny.png", px)
+    with pytest.raises(WorldError, match=r"pixel \(10, 10\).*leader.*overlaps"):
+        Simulation.from_file(tiny_world, overrides={"robots.radius": 0.3})
+
+
+def test_not_an_image(tiny_world: Path):
+    (tiny_world.parent / "tiny.png").write_bytes(b"not a png")
+    with pytest.raises(WorldError, match="not a readable image"):
+        Simulation.from_file(tiny_world)
+
+
+def test_errors_are_catchable_as_formation_error(tiny_world: Path):
+    with pytest.raises(FormationError):
+        Simulation.from_file(tiny_world, overrides={"robots.radius": 0.0})

@@ -1,0 +1,47 @@
+"""Stepping releases the GIL: another Python thread keeps running during a long step."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from formation import Simulation
+
+from conftest import WORLDS
+
+
+def test_step_releases_the_gil():
+    # 23 robots (Test 1's world with 22 followers): 20000 steps take a good fraction of a second.
+    sim = Simulation.from_file(WORLDS / "thesis" / "test01_cubic_log.toml", overrides={"world.map": "open22.png"})
+    stamps: list[float] = []
+    stop = threading.Event()
+
+    def count() -> None:
+        while not stop.is_set():
+            stamps.append(time.perf_counter())
+
+    thread = threading.Thread(target=count)
+    thread.start()
+    try:
+        while not stamps:
+            time.sleep(0.001)
+        t0 = time.perf_counter()
+        sim.step(20000)
+        t1 = time.perf_counter()
+    finally:
+        stop.set()
+        thread.join()
+    assert sim.steps_taken == 20000
+    # Without the GIL released the thread could run only at the edges of the call (a switch
+    # interval, 5 ms, either side); require increments well inside it.
+    d = t1 - t0
+    inside = [s for s in stamps if t0 + 0.2 * d < s < t1 - 0.2 * d]
+    assert d > 0.05, f"the step was too short ({d:.3f} s) to tell"
+    assert len(inside) > 100, f"the counter advanced {len(inside)} times during {d:.3f} s of stepping"
+
+
+def test_run_callback_holds_the_gil_only_for_the_callback():
+    sim = Simulation.from_file(WORLDS / "thesis" / "test08.toml")
+    calls = []
+    sim.run(2000, every=500, callback=lambda s: calls.append(threading.current_thread().name))
+    assert calls == ["MainThread"] * 4
