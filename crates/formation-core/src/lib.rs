@@ -10,6 +10,8 @@ pub mod error;
 pub mod leader;
 pub mod metrics;
 pub mod potential;
+pub mod record;
+pub mod render;
 pub mod scenario;
 pub mod sim;
 pub mod sonar;

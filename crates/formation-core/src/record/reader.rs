@@ -1,0 +1,211 @@
+//! [`Recording`]: a formation recording read back into scenes, to redraw figures.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use super::message::{Grid, LinePrimitive, SceneUpdate};
+use super::writer::GRID_FIELDS;
+use super::{METADATA, base64, topic};
+use crate::render::{Disc, Link, LinkKind, Map, MapCell, Scene};
+use crate::scenario::Scenario;
+
+/// A recording read back: its metadata, the world and one [`Scene`] per recorded state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    /// The `formation` metadata record: `scenario` (TOML), `seed`, `version`, …
+    pub metadata: BTreeMap<String, String>,
+    /// The world, from `/world`.
+    pub map: Option<Map>,
+    /// The recorded states in time order, one per `/robots` message.
+    pub frames: Vec<Scene>,
+    /// Messages read on each topic.
+    pub counts: BTreeMap<String, u64>,
+}
+
+struct Reading {
+    path: PathBuf,
+}
+
+impl Reading {
+    fn format(&self, message: String) -> super::RecordError {
+        super::RecordError::Format { path: self.path.clone(), message }
+    }
+    fn mcap(&self, source: mcap::McapError) -> super::RecordError {
+        super::RecordError::Mcap { path: self.path.clone(), source }
+    }
+}
+
+impl Recording {
+    /// Reads the recording at `path`.
+    pub fn read(path: &Path) -> Result<Self, super::RecordError> {
+        let bytes = std::fs::read(path).map_err(|source| super::RecordError::Io { path: path.into(), source })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Reads a recording held in memory; `path` names it in errors.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, super::RecordError> {
+        let r = Reading { path: path.into() };
+        let mut metadata = BTreeMap::new();
+        for record in mcap::read::LinearReader::new(bytes).map_err(|e| r.mcap(e))? {
+            if let mcap::records::Record::Metadata(m) = record.map_err(|e| r.mcap(e))? {
+                if m.name == METADATA {
+                    metadata = m.metadata;
+                }
+            }
+        }
+        let goal = metadata
+            .get("scenario")
+            .and_then(|text| toml::from_str::<Scenario>(text).ok())
+            .and_then(|s| s.goal)
+            .map(|g| (g.center, g.radius));
+        let mut out = Recording { metadata, map: None, frames: Vec::new(), counts: BTreeMap::new() };
+        let mut path_ahead: Vec<[f64; 2]> = Vec::new();
+        let mut last_time = None;
+        for message in mcap::MessageStream::new(bytes).map_err(|e| r.mcap(e))? {
+            let message = message.map_err(|e| r.mcap(e))?;
+            let topic = message.channel.topic.as_str();
+            *out.counts.entry(topic.to_string()).or_insert(0) += 1;
+            let t = message.log_time;
+            let at = |what: &str| format!("{topic} at {:.3} s: {what}", t as f64 * 1e-9);
+            if last_time.is_some_and(|l| t < l) {
+                return Err(r.format(at("log time goes backwards")));
+            }
+            last_time = Some(t);
+            let data = message.data.as_ref();
+            match topic {
+                topic::WORLD => {
+                    let grid: Grid = serde_json::from_slice(data).map_err(|e| r.format(at(&e.to_string())))?;
+                    out.map = Some(map_of(&grid).map_err(|m| r.format(at(&m)))?);
+                }
+                topic::LEADER_PATH | topic::ROBOTS | topic::LINKS | topic::SONAR => {
+                    let update: SceneUpdate = serde_json::from_slice(data).map_err(|e| r.format(at(&e.to_string())))?;
+                    match topic {
+                        topic::LEADER_PATH => {
+                            path_ahead = entity_lines(&update, "leader/path").flat_map(points).collect();
+                        }
+                        topic::ROBOTS => {
+                            let mut scene = robots_of(&update, t).map_err(|m| r.format(at(&m)))?;
+                            scene.goal = goal;
+                            if path_ahead.len() > 1 {
+                                // The strip was stored from where the leader was then.
+                                scene.leader_path = std::iter::once(scene.leader.center)
+                                    .chain(path_ahead[1..].iter().copied())
+                                    .collect();
+                            }
+                            out.frames.push(scene);
+                        }
+                        _ => {
+                            // Links and rays belong to the state recorded at the same time.
+                            let Some(scene) = out.frames.last_mut().filter(|s| nanos_eq(s.time, t)) else {
+                                continue;
+                            };
+                            if topic == topic::LINKS {
+                                for (id, kind) in
+                                    [("links/leader", LinkKind::Leader), ("links/vehicle", LinkKind::Vehicle)]
+                                {
+                                    let ends: Vec<[f64; 2]> = entity_lines(&update, id).flat_map(points).collect();
+                                    scene.links.extend(ends.chunks_exact(2).map(|p| Link { a: p[0], b: p[1], kind }));
+                                }
+                            } else {
+                                let ends: Vec<[f64; 2]> = entity_lines(&update, "sonar").flat_map(points).collect();
+                                scene.sonar.extend(ends.chunks_exact(2).map(|p| [p[0], p[1]]));
+                            }
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        if out.frames.is_empty() {
+            return Err(r.format("no /robots messages: not a formation recording".into()));
+        }
+        Ok(out)
+    }
+
+    /// The scenario the run used (TOML, every default filled in), if the file names it.
+    pub fn scenario_toml(&self) -> Option<&str> {
+        self.metadata.get("scenario").map(String::as_str)
+    }
+}
+
+fn nanos_eq(time_s: f64, ns: u64) -> bool {
+    (time_s * 1e9 - ns as f64).abs() < 0.5
+}
+
+fn entity_lines<'a>(update: &'a SceneUpdate, id: &'a str) -> impl Iterator<Item = &'a LinePrimitive> + 'a {
+    update.entities.iter().filter(move |e| e.id == id).flat_map(|e| &e.lines)
+}
+
+fn points(line: &LinePrimitive) -> impl Iterator<Item = [f64; 2]> + '_ {
+    line.points.iter().map(|p| [p.x, p.y])
+}
+
+fn robots_of(update: &SceneUpdate, t: u64) -> Result<Scene, String> {
+    let mut leader = None;
+    let mut followers: Vec<(usize, Disc)> = Vec::new();
+    for e in &update.entities {
+        let body = e.cylinders.first().map(|c| {
+            let yaw = 2.0 * c.pose.orientation.z.atan2(c.pose.orientation.w);
+            Disc { center: [c.pose.position.x, c.pose.position.y], radius: 0.5 * c.size.x, heading: yaw }
+        });
+        if e.id == "leader" {
+            leader = match (body, e.spheres.first()) {
+                (Some(d), _) => Some((d, true)),
+                (None, Some(s)) => {
+                    Some((Disc { center: [s.pose.position.x, s.pose.position.y], radius: 0.0, heading: 0.0 }, false))
+                }
+                (None, None) => return Err("the leader entity has no cylinder or sphere".into()),
+            };
+        } else if let Some(n) = e.id.strip_prefix("follower/") {
+            let n: usize = n.parse().map_err(|_| format!("entity id `{}` is not follower/<number>", e.id))?;
+            let d = body.ok_or_else(|| format!("entity `{}` has no cylinder", e.id))?;
+            followers.push((n, d));
+        }
+    }
+    let (leader, leader_is_body) = leader.ok_or("no `leader` entity")?;
+    followers.sort_by_key(|(n, _)| *n);
+    Ok(Scene {
+        time: t as f64 * 1e-9,
+        leader,
+        leader_is_body,
+        followers: followers.into_iter().map(|(_, d)| d).collect(),
+        links: Vec::new(),
+        sonar: Vec::new(),
+        leader_path: Vec::new(),
+        goal: None,
+    })
+}
+
+/// The map of a `/world` grid: the `occupancy` field, 0 free, 1–100 occupied, else unknown.
+fn map_of(grid: &Grid) -> Result<Map, String> {
+    let data = base64::decode(&grid.data).ok_or("`data` is not base64")?;
+    let offset = grid
+        .fields
+        .iter()
+        .find(|f| f.name == GRID_FIELDS[0])
+        .map(|f| f.offset as usize)
+        .ok_or("no `occupancy` field")?;
+    let (cols, row, cell) = (grid.column_count as usize, grid.row_stride as usize, grid.cell_stride as usize);
+    if cols == 0 || cell <= offset || row < cols * cell || data.len() % row != 0 {
+        return Err(format!(
+            "{} bytes do not make rows of {cols} cells ({cell} bytes a cell, {row} a row)",
+            data.len()
+        ));
+    }
+    let resolution = grid.cell_size.x;
+    if !(resolution.is_finite() && resolution > 0.0) {
+        return Err(format!("cell size {resolution} m"));
+    }
+    let rows = data.len() / row;
+    let mut cells = Vec::with_capacity(rows * cols);
+    for y in 0..rows {
+        for x in 0..cols {
+            cells.push(match data[y * row + x * cell + offset] {
+                0 => MapCell::Free,
+                1..=100 => MapCell::Occupied,
+                _ => MapCell::Unknown,
+            });
+        }
+    }
+    Ok(Map { width: cols, height: rows, resolution, origin: [grid.pose.position.x, grid.pose.position.y], cells })
+}

@@ -1,0 +1,287 @@
+//! What a figure or a recording shows: the world as a [`Map`], one instant of a run as a
+//! [`Scene`], and the robots' past positions as [`Tracks`].
+//!
+//! Links and sonar rays are derived here from the simulation's public state, the same way
+//! for figures and recordings: a vehicle–vehicle link joins two followers closer than the
+//! vehicle link's cutoff, a leader link joins a follower to the leader within the leader
+//! link's cutoff (a link with ξ = 0 exerts no force and is not shown), and a sonar ray runs
+//! from the robot's boundary to its echo (bearings without an echo are not shown).
+
+use crate::Simulation;
+use crate::potential::LinkParams;
+use crate::scenario::RobotKind;
+use crate::world::{OccupancyGrid, World};
+
+/// One cell of a [`Map`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapCell {
+    /// Free space.
+    Free,
+    /// An obstacle.
+    Occupied,
+    /// Unknown (drawn grey).
+    Unknown,
+}
+
+/// The world as figures see it: square cells, row-major, row 0 at the bottom (y up).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Map {
+    /// Cells per row.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Metres per cell.
+    pub resolution: f64,
+    /// World position (m) of the lower-left corner.
+    pub origin: [f64; 2],
+    /// `width × height` cells, row 0 at the bottom.
+    pub cells: Vec<MapCell>,
+}
+
+impl Map {
+    /// The occupancy grid (after the unknown policy, so every cell is free or occupied).
+    pub fn from_grid(grid: &OccupancyGrid) -> Self {
+        Self {
+            width: grid.width(),
+            height: grid.height(),
+            resolution: grid.resolution(),
+            origin: grid.origin(),
+            cells: grid.cells().iter().map(|&o| if o { MapCell::Occupied } else { MapCell::Free }).collect(),
+        }
+    }
+
+    /// The world's grid.
+    pub fn from_world(world: &World) -> Self {
+        Self::from_grid(&world.grid)
+    }
+
+    /// World size (m) along x and y.
+    pub fn extent(&self) -> [f64; 2] {
+        [self.width as f64 * self.resolution, self.height as f64 * self.resolution]
+    }
+
+    /// The cell at column `cx`, row `cy` (inside the map).
+    #[inline]
+    pub fn cell(&self, cx: usize, cy: usize) -> MapCell {
+        self.cells[cy * self.width + cx]
+    }
+}
+
+/// A robot body, or the leader's mark.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disc {
+    /// Centre (m).
+    pub center: [f64; 2],
+    /// Radius (m); 0 for a virtual leader.
+    pub radius: f64,
+    /// Heading (rad).
+    pub heading: f64,
+}
+
+/// Which potential a link carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkKind {
+    /// Follower–follower.
+    Vehicle,
+    /// Follower–leader.
+    Leader,
+}
+
+/// An active link between two robots.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Link {
+    /// One end (m).
+    pub a: [f64; 2],
+    /// The other end (m).
+    pub b: [f64; 2],
+    /// Vehicle–vehicle or vehicle–leader.
+    pub kind: LinkKind,
+}
+
+/// One instant of a run, in world coordinates (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// Simulated time (s).
+    pub time: f64,
+    /// The leader: a robot, or a virtual point (`leader_is_body == false`, radius 0).
+    pub leader: Disc,
+    /// Whether the leader is a robot with a body.
+    pub leader_is_body: bool,
+    /// The followers, numbered 1.. in this order.
+    pub followers: Vec<Disc>,
+    /// Active links.
+    pub links: Vec<Link>,
+    /// Sonar rays, from a robot's boundary to its echo.
+    pub sonar: Vec<[[f64; 2]; 2]>,
+    /// The leader's remaining path: its position, then the waypoints still ahead (empty
+    /// when none is).
+    pub leader_path: Vec<[f64; 2]>,
+    /// The goal disc (centre, radius), if the scenario has one.
+    pub goal: Option<([f64; 2], f64)>,
+}
+
+impl Scene {
+    /// The simulation's current state.
+    pub fn from_simulation(sim: &Simulation) -> Self {
+        let (pos, radii, headings) = (sim.positions(), sim.radii(), sim.headings());
+        let body = sim.leader_is_body();
+        let first = usize::from(body);
+        let leader = Disc {
+            center: sim.leader_position(),
+            radius: if body { radii[0] } else { 0.0 },
+            heading: if body { headings[0] } else { 0.0 },
+        };
+        let followers: Vec<Disc> =
+            (first..pos.len()).map(|i| Disc { center: pos[i], radius: radii[i], heading: headings[i] }).collect();
+        let params = sim.params();
+        let links = links(&leader, &followers, &params.leader_link, &params.vehicle);
+        let sonar = sonar_rays(sim, &pos, &radii, &headings);
+        let driver = sim.driver();
+        let ahead = driver.path().get(driver.next_waypoint()..).unwrap_or_default();
+        let leader_path = if ahead.is_empty() {
+            Vec::new()
+        } else {
+            std::iter::once(leader.center).chain(ahead.iter().copied()).collect()
+        };
+        Self {
+            time: sim.time(),
+            leader,
+            leader_is_body: body,
+            followers,
+            links,
+            sonar,
+            leader_path,
+            goal: sim.scenario().goal.map(|g| (g.center, g.radius)),
+        }
+    }
+}
+
+/// Whether a link of these parameters acts at distance `r`.
+fn active(p: &LinkParams, r: f64) -> bool {
+    p.xi != 0.0 && r <= p.cutoff()
+}
+
+fn links(leader: &Disc, followers: &[Disc], leader_link: &LinkParams, vehicle: &LinkParams) -> Vec<Link> {
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let mut out = Vec::new();
+    for f in followers {
+        if active(leader_link, dist(f.center, leader.center)) {
+            out.push(Link { a: leader.center, b: f.center, kind: LinkKind::Leader });
+        }
+    }
+    for (i, f) in followers.iter().enumerate() {
+        for g in &followers[i + 1..] {
+            if active(vehicle, dist(f.center, g.center)) {
+                out.push(Link { a: f.center, b: g.center, kind: LinkKind::Vehicle });
+            }
+        }
+    }
+    out
+}
+
+fn sonar_rays(sim: &Simulation, pos: &[[f64; 2]], radii: &[f64], headings: &[f64]) -> Vec<[[f64; 2]; 2]> {
+    let nb = sim.n_bearings();
+    let readings = sim.sonar_readings();
+    let bearings: Vec<f64> = sim.scenario().sonar.bearings_deg.iter().map(|b| b.to_radians()).collect();
+    if nb == 0 || bearings.len() != nb {
+        return Vec::new();
+    }
+    let turn = sim.scenario().robots.kind == RobotKind::Differential;
+    let mut out = Vec::new();
+    for (b, p) in pos.iter().enumerate() {
+        for (k, bearing) in bearings.iter().enumerate() {
+            let Some(&d) = readings.get(b * nb + k) else { continue };
+            if !d.is_finite() {
+                continue;
+            }
+            let a = bearing + if turn { headings[b] } else { 0.0 };
+            let dir = [a.cos(), a.sin()];
+            let from = [p[0] + radii[b] * dir[0], p[1] + radii[b] * dir[1]];
+            out.push([from, [from[0] + d * dir[0], from[1] + d * dir[1]]]);
+        }
+    }
+    out
+}
+
+/// The robots' past positions: track 0 is the leader's, track i follower i's.
+///
+/// A new position is kept only when it lies at least `min_spacing` metres from the last one
+/// kept, which bounds memory on long runs (one pixel's worth is plenty for a figure).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Tracks {
+    paths: Vec<Vec<[f64; 2]>>,
+    min_spacing: f64,
+}
+
+impl Tracks {
+    /// Empty tracks keeping points at least `min_spacing` m apart (0: every point).
+    pub fn new(min_spacing: f64) -> Self {
+        Self { paths: Vec::new(), min_spacing: if min_spacing.is_finite() { min_spacing.max(0.0) } else { 0.0 } }
+    }
+
+    /// Appends the simulation's current positions.
+    pub fn record(&mut self, sim: &Simulation) {
+        let pos = sim.positions();
+        let first = usize::from(sim.leader_is_body());
+        self.push(sim.leader_position(), pos.get(first..).unwrap_or_default());
+    }
+
+    /// Appends a scene's positions.
+    pub fn push_scene(&mut self, scene: &Scene) {
+        let pos: Vec<[f64; 2]> = scene.followers.iter().map(|f| f.center).collect();
+        self.push(scene.leader.center, &pos);
+    }
+
+    /// Appends the leader's and the followers' positions (m).
+    pub fn push(&mut self, leader: [f64; 2], followers: &[[f64; 2]]) {
+        if self.paths.len() < followers.len() + 1 {
+            self.paths.resize(followers.len() + 1, Vec::new());
+        }
+        let s2 = self.min_spacing * self.min_spacing;
+        for (path, &p) in self.paths.iter_mut().zip(std::iter::once(&leader).chain(followers)) {
+            let far = path.last().is_none_or(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) >= s2);
+            if far && p[0].is_finite() && p[1].is_finite() {
+                path.push(p);
+            }
+        }
+    }
+
+    /// The leader's track.
+    pub fn leader(&self) -> &[[f64; 2]] {
+        self.paths.first().map_or(&[], Vec::as_slice)
+    }
+
+    /// Follower tracks, follower 1 first.
+    pub fn followers(&self) -> &[Vec<[f64; 2]>] {
+        self.paths.get(1..).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tracks_thin_out_close_points() {
+        let mut t = Tracks::new(0.5);
+        t.push([0.0, 0.0], &[[1.0, 1.0]]);
+        t.push([0.1, 0.0], &[[1.0, 1.6]]);
+        t.push([0.6, 0.0], &[[1.0, 1.7]]);
+        assert_eq!(t.leader(), &[[0.0, 0.0], [0.6, 0.0]]);
+        assert_eq!(t.followers()[0], vec![[1.0, 1.0], [1.0, 1.6]]);
+    }
+
+    #[test]
+    fn links_respect_cutoffs_and_zero_gains() {
+        use crate::potential::PotentialKind;
+        let link = |xi: f64, d1: f64| LinkParams { kind: PotentialKind::CubicLog, xi, d0: 1.0, d1, bump: None };
+        let leader = Disc { center: [0.0, 0.0], radius: 0.25, heading: 0.0 };
+        let f = |x: f64| Disc { center: [x, 0.0], radius: 0.25, heading: 0.0 };
+        let followers = [f(1.0), f(3.0), f(10.0)];
+        let l = links(&leader, &followers, &link(1.0, 5.0), &link(1.0, 7.5));
+        let leader_links = l.iter().filter(|k| k.kind == LinkKind::Leader).count();
+        let vehicle_links = l.iter().filter(|k| k.kind == LinkKind::Vehicle).count();
+        assert_eq!((leader_links, vehicle_links), (2, 2));
+        assert!(links(&leader, &followers, &link(0.0, 5.0), &link(0.0, 7.5)).is_empty());
+    }
+}
