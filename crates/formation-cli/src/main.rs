@@ -4,6 +4,7 @@
 //! input's fault, 2 bad input (one line naming the file, key or pixel), 130 interrupted.
 
 mod output;
+mod render;
 mod run;
 mod validate;
 
@@ -27,6 +28,8 @@ enum Command {
     Run(run::RunArgs),
     /// Load and check a scenario.
     Validate(validate::ValidateArgs),
+    /// Redraw figures (PNG, GIF) from a recording made by `run --record`.
+    Render(render::RenderArgs),
 }
 
 /// Options every command that loads a scenario shares.
@@ -101,6 +104,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
         Command::Validate(args) => validate::validate(&args),
+        Command::Render(args) => render::render(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,9 +4,11 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
+use formation_core::record::Recorder;
 use formation_core::{MetricValue, Metrics, Simulation};
 
 use crate::output::{print, write_atomic};
+use crate::render::{FigureArgs, Figures};
 use crate::{Failure, ScenarioArgs, interrupted, pool};
 
 /// Arguments of `run`.
@@ -29,9 +31,14 @@ pub struct RunArgs {
     /// Write a CSV trajectory: time, robot, x, y, vx, vy, heading.
     #[arg(long, value_name = "FILE.csv")]
     trajectory: Option<PathBuf>,
-    /// Record every K-th step in the trajectory.
+    /// Record every K-th step in the trajectory and the recording (and the last step).
     #[arg(long, value_name = "K", default_value_t = 10)]
     record_every: u64,
+    /// Write an MCAP recording that Foxglove opens (world, robots, links, sonar, metrics).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+    #[command(flatten)]
+    figures: FigureArgs,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
@@ -51,23 +58,50 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     }
     let steps = sim.scenario().sim.steps;
     let mut trajectory = args.trajectory.as_ref().map(|_| Vec::<u8>::new());
+    let mut last_row = None;
     let pool = pool(args.threads)?;
-    pool.install(|| {
+    let mut figures = Figures::new(&args.figures, &sim)?;
+    // Dropped on an error below, the recorder still finishes its file.
+    let mut recorder = match &args.record {
+        Some(path) => Some(Recorder::create(path, &sim).map_err(|e| Failure::Other(e.into()))?),
+        None => None,
+    };
+    let record_error = |e: formation_core::record::RecordError| Failure::Other(e.into());
+    pool.install(|| -> Result<(), Failure> {
         let stop = sim.scenario().sim.stop_when_arrived;
         for k in 0..steps {
-            if let Some(buf) = trajectory.as_mut().filter(|_| k % args.record_every == 0) {
-                trajectory_rows(&sim, buf);
+            if k % args.record_every == 0 {
+                if let Some(buf) = trajectory.as_mut() {
+                    trajectory_rows(&sim, buf);
+                    last_row = Some(k);
+                }
+                if let Some(r) = recorder.as_mut() {
+                    r.record(&sim).map_err(record_error)?;
+                }
+            }
+            if let Some(f) = figures.as_mut() {
+                f.observe(&sim, k)?;
             }
             if interrupted() || (stop && sim.all_arrived()) {
                 break;
             }
             sim.step();
         }
-    });
+        Ok(())
+    })?;
+    let n = sim.steps_taken();
     if let Some(buf) = trajectory.as_mut() {
-        if sim.steps_taken() % args.record_every == 0 || sim.steps_taken() == steps {
+        if last_row != Some(n) && (n % args.record_every == 0 || n == steps) {
             trajectory_rows(&sim, buf);
         }
+    }
+    if let Some(mut r) = recorder.take() {
+        // The last state always ends the recording (recording it twice is a no-op).
+        r.record(&sim).map_err(record_error)?;
+        r.finish().map_err(record_error)?;
+    }
+    if let Some(f) = figures.take() {
+        f.finish(&sim)?;
     }
     let metrics = sim.metrics();
     if let (Some(path), Some(buf)) = (&args.trajectory, &trajectory) {
