@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::potential::{Bump, LinkParams, PotentialKind};
 
+pub use crate::world::placement::Layout;
 pub use load::apply_override;
 
 /// A whole scenario. Only `[world]` is required.
@@ -66,7 +67,8 @@ pub struct Scenario {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WorldConfig {
-    /// The map: a palette bitmap (`.png`, `.bmp`, `.ppm`), relative to the scenario file.
+    /// The map, relative to the scenario file: a palette bitmap (`.png`, `.bmp`, `.ppm`), a
+    /// ROS map_server YAML, or a Moving AI `.map`.
     pub map: PathBuf,
     /// Metres per pixel of a bitmap.
     #[serde(default = "defaults::resolution")]
@@ -327,19 +329,6 @@ pub enum Followers {
     Count(usize),
     /// Where (m).
     List(Vec<[f64; 2]>),
-}
-
-/// `[team] layout`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Layout {
-    /// Hexagonal lattice rings around the leader.
-    #[default]
-    Hex,
-    /// Square lattice rings.
-    Grid,
-    /// Seeded uniform placement.
-    Random,
 }
 
 /// `[team]`: overrides the map's coloured pixels.

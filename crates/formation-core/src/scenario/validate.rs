@@ -68,8 +68,11 @@ impl Scenario {
             c.point(&format!("leader.path[{i}]"), *p)?;
         }
         c.positive("leader.speed", self.leader.speed)?;
-        if self.leader.plan {
-            return Err(c.fail("leader.plan", "path planning needs a ROS or Moving AI map build (not available yet)"));
+        if self.leader.plan && self.goal.is_none() {
+            return Err(c.fail("leader.plan", "planning needs a [goal] to plan to"));
+        }
+        if self.leader.plan && !self.leader.path.is_empty() {
+            return Err(c.fail("leader.plan", "give either a planned path (plan = true) or leader.path, not both"));
         }
         c.link("links.leader", &self.links.leader)?;
         c.link("links.vehicle", &self.links.vehicle)?;

@@ -11,6 +11,8 @@ use crate::leader::LeaderDriver;
 use crate::scenario::{Followers, LeaderKind, RobotKind, Scenario, UnknownPolicy};
 use crate::sonar::{Repulsion, SonarParams};
 use crate::world::distance::DistanceField;
+use crate::world::placement::place_team;
+use crate::world::plan::plan_path;
 use crate::world::{Role, World};
 
 /// Where a robot's start came from, to name it in errors.
@@ -45,8 +47,12 @@ impl Simulation {
                             team.push((*p, Source::Key(format!("team.followers[{i}]"))));
                         }
                     }
-                    Followers::Count(_) => {
-                        return Err(fail("team.followers", "placing a count of followers needs a layout engine that is not in this build; list the positions".into()));
+                    Followers::Count(count) => {
+                        let r = scenario.robots.radius;
+                        let sites =
+                            place_team(&world.grid, t.leader, *count, t.layout, t.spacing, r, scenario.sim.seed)
+                                .map_err(|e| fail("team.followers", e.to_string()))?;
+                        team.extend(sites.into_iter().map(|p| (p, Source::Key("team.followers".into()))));
                     }
                 }
             }
@@ -117,14 +123,16 @@ impl Simulation {
         };
         let field = Arc::new(DistanceField::new(&world.grid));
         let seed = scenario.sim.seed;
-        Ok(Self {
+        let driver = LeaderDriver::new(leader_path(scenario, &world, team[0].0)?, scenario.leader.speed);
+        let mut sim = Self {
             scenario: scenario.clone(),
             params,
             leader_is_body,
             radius: vec![r; n],
             initial: state.clone(),
             state,
-            driver: LeaderDriver::new(scenario.leader.path.clone(), scenario.leader.speed),
+            initial_driver: driver.clone(),
+            driver,
             time: 0.0,
             steps: 0,
             force: vec![[0.0; 2]; n],
@@ -134,12 +142,14 @@ impl Simulation {
             clearance: vec![f64::INFINITY; n],
             random_rngs: streams(seed, 1, n),
             sonar_rngs: streams(seed, 2, n),
-            tracker: Tracker::new(n),
+            tracker: Tracker::new(n, f64::INFINITY),
             sonar,
             world,
             field,
             warnings,
-        })
+        };
+        sim.tracker = Tracker::new(n, sim.current_clearance());
+        Ok(sim)
     }
 
     /// Back to the initial state with a new seed, in the gymnasium manner.
@@ -147,13 +157,33 @@ impl Simulation {
         let n = self.state.x.len();
         self.state = self.initial.clone();
         self.scenario.sim.seed = seed;
-        self.driver = LeaderDriver::new(self.scenario.leader.path.clone(), self.scenario.leader.speed);
+        self.driver = self.initial_driver.clone();
         self.time = 0.0;
         self.steps = 0;
         self.random_rngs = streams(seed, 1, n);
         self.sonar_rngs = streams(seed, 2, n);
         self.readings.fill(f64::INFINITY);
-        self.tracker = Tracker::new(n);
+        self.tracker = Tracker::new(n, self.current_clearance());
+    }
+}
+
+/// Margin (m) beyond the leader's radius that a planned path keeps from obstacles.
+pub const PLAN_MARGIN: f64 = 0.25;
+
+/// The leader's waypoints: the scenario's, or planned on the grid to the goal's centre.
+fn leader_path(scenario: &Scenario, world: &World, start: [f64; 2]) -> Result<Vec<[f64; 2]>, Error> {
+    match (scenario.leader.plan, &scenario.goal) {
+        (true, Some(goal)) => {
+            plan_path(&world.grid, start, goal.center, scenario.robots.radius + PLAN_MARGIN).map_err(|e| {
+                ScenarioError::Invalid {
+                    file: scenario.source.clone(),
+                    key: "leader.plan".into(),
+                    message: e.to_string(),
+                }
+                .into()
+            })
+        }
+        _ => Ok(scenario.leader.path.clone()),
     }
 }
 

@@ -10,6 +10,7 @@ pub(crate) struct Tracker {
     contacts: Vec<(u32, u32)>,
     next_contacts: Vec<(u32, u32)>,
     candidates: Vec<usize>,
+    binned: Vec<((i64, i64), usize)>,
     collisions: u64,
     min_clearance: f64,
     obstacle_contact: Vec<bool>,
@@ -19,14 +20,17 @@ pub(crate) struct Tracker {
 }
 
 impl Tracker {
-    pub fn new(n: usize) -> Self {
+    /// A tracker for `n` bodies whose start has the given clearance (so that the first
+    /// step needs exact queries only near obstacles).
+    pub fn new(n: usize, initial_clearance: f64) -> Self {
         Self {
             min_pair: f64::INFINITY,
             contacts: Vec::new(),
             next_contacts: Vec::new(),
             candidates: Vec::new(),
+            binned: Vec::new(),
             collisions: 0,
-            min_clearance: f64::INFINITY,
+            min_clearance: initial_clearance,
             obstacle_contact: vec![false; n],
             obstacle_contacts: 0,
             max_speed: 0.0,
@@ -79,11 +83,7 @@ impl Tracker {
             wall_time_s: self.wall_time,
             min_pair_distance_m: (n - first >= 2 && self.min_pair.is_finite()).then_some(self.min_pair),
             collisions: self.collisions,
-            min_obstacle_clearance_m: if self.min_clearance.is_finite() {
-                self.min_clearance
-            } else {
-                sim.initial_clearance()
-            },
+            min_obstacle_clearance_m: self.min_clearance,
             obstacle_contacts: self.obstacle_contacts,
             formation_error_m: if links > 0 { err / links as f64 } else { 0.0 },
             arrived,
@@ -95,8 +95,8 @@ impl Tracker {
 }
 
 impl Simulation {
-    /// The smallest clearance of the current state (used before any step was measured).
-    fn initial_clearance(&self) -> f64 {
+    /// The smallest clearance (obstacle distance minus radius) of the current state.
+    pub(super) fn current_clearance(&self) -> f64 {
         (self.first_body()..self.state.x.len())
             .map(|i| self.world.clearance([self.state.x[i], self.state.y[i]]) - self.radius[i])
             .fold(f64::INFINITY, f64::min)
@@ -127,22 +127,39 @@ impl Simulation {
                 }
             }
         }
-        // Only robots near another can be in contact: check their pairs exactly.
+        // Only robots near another can be in contact: bin them in cells one contact
+        // distance wide and check the pairs of neighbouring cells exactly.
         if !t.candidates.is_empty() && self.leader_is_body {
             t.candidates.insert(0, 0);
         }
+        let reach = 2.0 * r_max + CONTACT_HYSTERESIS;
+        let cell = |i: usize| ((s.x[i] / reach).floor() as i64, (s.y[i] / reach).floor() as i64);
+        t.binned.clear();
+        t.binned.extend(t.candidates.iter().map(|&i| (cell(i), i)));
+        t.binned.sort_unstable();
         t.next_contacts.clear();
-        for (k, &a) in t.candidates.iter().enumerate() {
-            for &b in &t.candidates[k + 1..] {
-                let d = (s.x[a] - s.x[b]).hypot(s.y[a] - s.y[b]);
-                let touch = self.radius[a] + self.radius[b];
-                let key = (a as u32, b as u32);
-                let was = t.contacts.binary_search(&key).is_ok();
-                if d < touch || (was && d <= touch + CONTACT_HYSTERESIS) {
-                    if !was {
-                        t.collisions += 1;
+        for &((cx, cy), a) in &t.binned {
+            for nx in cx - 1..=cx + 1 {
+                for ny in cy - 1..=cy + 1 {
+                    let start = t.binned.partition_point(|&(c, _)| c < (nx, ny));
+                    for &(c, b) in &t.binned[start..] {
+                        if c != (nx, ny) {
+                            break;
+                        }
+                        if b <= a {
+                            continue;
+                        }
+                        let d = (s.x[a] - s.x[b]).hypot(s.y[a] - s.y[b]);
+                        let touch = self.radius[a] + self.radius[b];
+                        let key = (a as u32, b as u32);
+                        let was = t.contacts.binary_search(&key).is_ok();
+                        if d < touch || (was && d <= touch + CONTACT_HYSTERESIS) {
+                            if !was {
+                                t.collisions += 1;
+                            }
+                            t.next_contacts.push(key);
+                        }
                     }
-                    t.next_contacts.push(key);
                 }
             }
         }

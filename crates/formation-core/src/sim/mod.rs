@@ -69,6 +69,7 @@ pub struct Simulation {
     state: State,
     initial: State,
     driver: LeaderDriver,
+    initial_driver: LeaderDriver,
     time: f64,
     steps: u64,
     // Scratch, reused every step.

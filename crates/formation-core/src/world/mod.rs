@@ -4,7 +4,11 @@ pub mod bitmap;
 pub mod distance;
 pub mod geometry;
 pub mod grid;
+pub mod movingai;
+pub mod placement;
+pub mod plan;
 pub mod raycast;
+pub mod ros;
 
 use std::path::Path;
 
@@ -28,7 +32,8 @@ pub struct World {
 
 impl World {
     /// Loads a map file, choosing the format by its extension: `.png`, `.bmp`, `.ppm` are
-    /// palette bitmaps at `resolution` m/pixel.
+    /// palette bitmaps at `resolution` m/pixel; `.yaml`/`.yml` a ROS map_server map (which
+    /// carries its own resolution and origin); `.map` a Moving AI grid at `resolution`.
     pub fn load(path: &Path, resolution: f64, unknown_is_obstacle: bool) -> Result<Self, WorldError> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let (raw, spawns) = match ext.as_str() {
@@ -36,11 +41,13 @@ impl World {
                 let b = bitmap::load_bitmap(path, resolution)?;
                 (b.grid, b.spawns)
             }
+            "yaml" | "yml" => (ros::load_ros_map(path)?, Vec::new()),
+            "map" => (movingai::load_movingai_map(path, resolution)?, Vec::new()),
             _ => {
                 return Err(WorldError::Format {
                     path: path.into(),
                     line: None,
-                    message: format!("unknown map format `.{ext}` (expected .png, .bmp or .ppm)"),
+                    message: format!("unknown map format `.{ext}` (expected .png, .bmp, .ppm, .yaml or .map)"),
                 });
             }
         };
@@ -57,4 +64,10 @@ impl World {
     pub fn clearance(&self, p: [f64; 2]) -> f64 {
         self.shapes.distance(p)
     }
+}
+
+/// The real maps bundled under `worlds/maps/` (tests only).
+#[cfg(test)]
+pub(crate) fn test_maps_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/maps")
 }

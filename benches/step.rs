@@ -1,0 +1,68 @@
+//! One simulation step at N = 256, 1024, 4096 followers in a 60 m × 60 m world with
+//! obstacles and sonar on (every pair in range, d1 = 100 m as in the thesis).
+//!
+//! `cargo bench --bench step`; the world is generated, seeded, and the same every run.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use formation_core::{Scenario, Simulation};
+
+/// A 600 × 600 pixel (0.1 m) world with a grid of 2 m square pillars every 10 m.
+fn world() -> PathBuf {
+    let path = std::env::temp_dir().join("formation-bench-pillars.png");
+    let img = image::RgbImage::from_fn(600, 600, |x, y| {
+        let pillar = (x % 100) >= 40 && (x % 100) < 60 && (y % 100) >= 40 && (y % 100) < 60;
+        image::Rgb(if pillar { [0; 3] } else { [255; 3] })
+    });
+    img.save(&path).expect("temp dir is writable");
+    path
+}
+
+/// `n` followers on a lattice that avoids the pillars, and a leader crossing the world.
+fn simulation(map: &std::path::Path, n: usize) -> Simulation {
+    let mut sites = Vec::new();
+    let pitch = (2800.0 / n as f64).sqrt().min(2.0);
+    let mut y = 1.0;
+    while sites.len() < n && y < 59.0 {
+        let mut x = 1.0;
+        while sites.len() < n && x < 59.0 {
+            let (px, py) = (x % 10.0, y % 10.0);
+            let near_pillar = (3.5..6.5).contains(&px) && (3.5..6.5).contains(&py);
+            if !near_pillar && (x - 2.0f64).hypot(y - 2.0) > 1.0 {
+                sites.push(format!("[{x:.3}, {y:.3}]"));
+            }
+            x += pitch;
+        }
+        y += pitch;
+    }
+    assert_eq!(sites.len(), n, "the lattice does not fit {n} robots");
+    let text = format!(
+        "[world]\nmap = {:?}\n[team]\nleader = [2.0, 2.0]\nfollowers = [{}]\n[leader]\npath = [[58.0, 58.0]]\n\
+         [links.vehicle]\nxi = 0.05\nd0 = 1.5\nd1 = 100.0\n[links.leader]\nxi = 0.05\nd0 = 6.0\n",
+        map.display().to_string(),
+        sites.join(", ")
+    );
+    let scenario =
+        Scenario::from_toml(&text, "bench.toml", std::path::Path::new("/"), &[]).expect("valid bench scenario");
+    Simulation::new(&scenario).expect("valid bench team")
+}
+
+fn step(c: &mut Criterion) {
+    let map = world();
+    let mut group = c.benchmark_group("step");
+    group.sample_size(20);
+    for n in [256, 1024, 4096] {
+        let sim = simulation(&map, n);
+        group.throughput(Throughput::Elements(n as u64));
+        // Every measured step starts from the same state (the clone is not timed).
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter_batched_ref(|| sim.clone(), |s| black_box(s).step(), BatchSize::LargeInput)
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, step);
+criterion_main!(benches);

@@ -1,0 +1,187 @@
+//! End-to-end tests of the real `formation-cli` binary: the main job, and every bad input
+//! getting exit 2 with one line that names the culprit.
+
+mod common_world;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use common_world::{scenario_text, write_map};
+
+fn cli(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_formation-cli")).args(args).output().unwrap()
+}
+
+fn repo(path: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(path).display().to_string()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("formation-cli-tests-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn write_scenario(name: &str, text: &str) -> String {
+    let path = temp(name);
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+/// Asserts exit 2 and a single stderr line containing every `needle`.
+fn bad_input(out: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{n:?} not in {err:?}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn test08_runs_without_collision() {
+    let m = temp("m.json");
+    let out = cli(&["run", &repo("worlds/thesis/test08.toml"), "--metrics", m.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let metrics: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+    assert_eq!(metrics["collisions"], 0);
+    assert_eq!(metrics["n_robots"], 5);
+    assert!(metrics["min_obstacle_clearance_m"].as_f64().unwrap() > 0.0, "{metrics}");
+    assert_eq!(metrics["steps"], 6000);
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(summary.contains("collisions") && summary.contains("5 robots"), "{summary}");
+}
+
+#[test]
+fn steps_seed_and_set_override_the_scenario() {
+    let m = temp("m2.json");
+    let out = cli(&[
+        "run",
+        &repo("worlds/thesis/test08.toml"),
+        "--steps",
+        "50",
+        "--seed",
+        "4",
+        "--set",
+        "sim.dt=0.02",
+        "--metrics",
+        m.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let metrics: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+    assert_eq!(metrics["steps"], 50);
+    assert!((metrics["sim_time_s"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn validate_json_counts_cells() {
+    let out = cli(&["validate", &repo("worlds/thesis/test08.toml"), "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((v["width_cells"].as_u64(), v["height_cells"].as_u64()), (Some(400), Some(200)));
+    let (occ, free) = (v["occupied_cells"].as_u64().unwrap(), v["free_cells"].as_u64().unwrap());
+    assert_eq!(occ + free, 400 * 200);
+    assert!(occ > 1000 && v["unknown_cells"] == 0 && v["n_robots"] == 5, "{v}");
+    let out = cli(&["validate", &repo("worlds/thesis/test08.toml"), "--print"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("[links.vehicle]") && text.contains("trap_distance = 20.0"), "{text}");
+}
+
+#[test]
+fn bad_scenario_values_name_the_key() {
+    let map = write_map("blank", 100, 100, |_, _| [255; 3]);
+    let team = "[team]\nleader = [5.0, 5.0]\nfollowers = [[3.0, 3.0]]\n";
+    for (extra, needle) in [
+        ("[robots]\nradius = -0.5", "robots.radius"),
+        ("[robots]\nradiuss = 0.5", "radiuss"),
+        ("[links.vehicle]\nd0 = 5.0\nd1 = 3.0", "links.vehicle.d1"),
+        ("[links.leader]\nbump = { a = 5.0, b = 2.0 }", "links.leader.bump"),
+        ("[sim]\ndt = 0.0", "sim.dt"),
+        ("[sim]\nkappa = nan", "sim.kappa"),
+        ("[goal]\ncenter = [1.0, 2.0]", "radius"),
+    ] {
+        let path = write_scenario("bad.toml", &scenario_text(&map, &format!("{team}{extra}")));
+        bad_input(&cli(&["run", &path]), &[needle, "bad.toml"]);
+        bad_input(&cli(&["validate", &path]), &[needle]);
+    }
+    let ok = write_scenario("ok.toml", &scenario_text(&map, team));
+    bad_input(&cli(&["run", &ok, "--set", "links.vehicle.xii=0.4"]), &["xii"]);
+    bad_input(&cli(&["run", &ok, "--set", "novalue"]), &["novalue"]);
+    bad_input(&cli(&["run", &ok, "--set", "sim.dt=-1"]), &["sim.dt"]);
+    bad_input(&cli(&["run", &ok, "--threads", "0"]), &["--threads"]);
+    bad_input(&cli(&["run", &ok, "--set", "leader.path=[[1.0, nan]]"]), &["leader.path[0][1]"]);
+}
+
+#[test]
+fn bad_files_name_the_file_or_pixel() {
+    bad_input(&cli(&["run", "/no/such/scenario.toml"]), &["/no/such/scenario.toml"]);
+    let missing = write_scenario("missing-map.toml", "[world]\nmap = \"nowhere.png\"\n");
+    bad_input(&cli(&["run", &missing]), &["nowhere.png"]);
+    let garbage = temp("garbage.png");
+    std::fs::write(&garbage, b"not a png").unwrap();
+    let s = write_scenario("garbage.toml", &scenario_text(&garbage, ""));
+    bad_input(&cli(&["validate", &s]), &["garbage.png"]);
+    let grey = write_map("grey", 50, 40, |x, y| if (x, y) == (7, 9) { [120, 120, 120] } else { [255; 3] });
+    let s = write_scenario("grey.toml", &scenario_text(&grey, ""));
+    bad_input(&cli(&["validate", &s]), &["pixel (7, 9)", "(120, 120, 120)"]);
+    let s = write_scenario("syntax.toml", "[world\nmap = 1");
+    bad_input(&cli(&["run", &s]), &["syntax.toml:1"]);
+}
+
+#[test]
+fn robots_inside_obstacles_are_named() {
+    // A follower pixel right beside a black block: its disc overlaps the obstacle.
+    let map = write_map("overlap", 60, 60, |x, y| match (x, y) {
+        (30, 30) => [255, 0, 0],
+        (11, 20) => [0, 255, 0],
+        (8..=10, _) => [0; 3],
+        _ => [255; 3],
+    });
+    let s = write_scenario("overlap.toml", &scenario_text(&map, ""));
+    bad_input(&cli(&["validate", &s]), &["pixel (11, 20)", "follower 1", "overlaps"]);
+    // And a robot on the map edge.
+    let map = write_map("edge", 60, 60, |x, y| match (x, y) {
+        (30, 30) => [255, 0, 0],
+        (0, 5) => [0, 255, 0],
+        _ => [255; 3],
+    });
+    let s = write_scenario("edge.toml", &scenario_text(&map, ""));
+    bad_input(&cli(&["run", &s]), &["pixel (0, 5)"]);
+    // From [team], the key is named.
+    let map = write_map("blank2", 100, 100, |_, _| [255; 3]);
+    let s = write_scenario("team.toml", &scenario_text(&map, "[team]\nleader = [5.0, 5.0]\nfollowers = [[0.1, 3.0]]"));
+    bad_input(&cli(&["run", &s]), &["team.followers[0]"]);
+}
+
+#[test]
+fn failed_outputs_leave_no_file() {
+    // An output folder that does not exist: exit 1, nothing half-written.
+    let m = temp("no-such-dir/m.json");
+    let out =
+        cli(&["run", &repo("worlds/thesis/test08_single.toml"), "--steps", "10", "--metrics", m.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!m.exists());
+}
+
+#[test]
+fn trajectory_is_bit_identical_over_thread_counts() {
+    let run = |threads: &str| {
+        let t = temp(&format!("traj-{threads}.csv"));
+        let out = cli(&[
+            "run",
+            &repo("worlds/thesis/test05.toml"),
+            "--steps",
+            "300",
+            "--threads",
+            threads,
+            "--trajectory",
+            t.to_str().unwrap(),
+        ]);
+        assert!(out.status.success());
+        std::fs::read_to_string(t).unwrap()
+    };
+    let one = run("1");
+    assert!(one.lines().count() > 23 * 30, "{}", one.lines().count());
+    assert_eq!(one, run("2"));
+}

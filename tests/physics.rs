@@ -1,0 +1,190 @@
+//! Physics that would fail if an equation were wrong: equilibria at d0, energy
+//! conservation (κ = 0) and dissipation (κ > 0), walls that are never entered, and
+//! bit-identical results on any thread count.
+
+mod common_world;
+
+use std::path::Path;
+
+use common_world::{open_map, scenario_text, write_map};
+use formation_core::{Scenario, Simulation};
+
+fn sim(map: &Path, extra: &str) -> Simulation {
+    let s = Scenario::from_toml(&scenario_text(map, extra), "test.toml", Path::new("/"), &[]).unwrap();
+    Simulation::new(&s).unwrap()
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// A static leader robot and one follower: the follower settles at the leader link's d0.
+fn settles_at_d0(potential: &str) {
+    let map = open_map();
+    let mut s = sim(
+        &map,
+        &format!(
+            "[team]\nleader = [30.0, 30.0]\nfollowers = [[33.0, 32.0]]\n\
+             [links.leader]\npotential = \"{potential}\"\nxi = 0.4\nd0 = 6.0\nd1 = 100.0\n[sim]\nf_max = 0.0\nv_max = 0.0"
+        ),
+    );
+    s.run(6000);
+    let p = s.positions();
+    assert!((dist(p[0], p[1]) - 6.0).abs() < 1e-3, "{potential}: leader distance {}", dist(p[0], p[1]));
+
+    // Two followers on a line through a virtual leader: both links are satisfied at
+    // q12 = 4 (vehicle d0) with each follower at 2 (leader d0). (Off the line the angular
+    // mode is only quartic and converges algebraically, which would test patience.)
+    let mut s = sim(
+        &map,
+        &format!(
+            "[team]\nleader = [30.0, 30.0]\nfollowers = [[27.0, 30.0], [31.0, 30.0]]\n[leader]\nkind = \"virtual\"\n\
+             [links.leader]\npotential = \"{potential}\"\nxi = 0.4\nd0 = 2.0\n\
+             [links.vehicle]\npotential = \"{potential}\"\nxi = 0.4\nd0 = 4.0\n[sim]\nf_max = 0.0\nv_max = 0.0"
+        ),
+    );
+    s.run(8000);
+    let p = s.positions();
+    assert!((dist(p[0], p[1]) - 4.0).abs() < 1e-3, "{potential}: pair distance {}", dist(p[0], p[1]));
+}
+
+#[test]
+fn quadratic_settles_at_d0() {
+    settles_at_d0("quadratic");
+}
+
+#[test]
+fn cubic_log_settles_at_d0() {
+    settles_at_d0("cubic-log");
+}
+
+/// The conic well's force has constant magnitude and flips at d0: the follower chatters
+/// around d0 (thesis Test 1) but stays within ξ·dt²-scale of it once damped.
+#[test]
+fn conic_stays_near_d0() {
+    let map = open_map();
+    let mut s = sim(
+        &map,
+        "[team]\nleader = [30.0, 30.0]\nfollowers = [[33.0, 32.0]]\n\
+         [links.leader]\npotential = \"conic\"\nxi = 1.8\nd0 = 6.0\n[sim]\nf_max = 0.0\nv_max = 0.0",
+    );
+    s.run(3000);
+    let mut worst: f64 = 0.0;
+    for _ in 0..3000 {
+        s.step();
+        let p = s.positions();
+        worst = worst.max((dist(p[0], p[1]) - 6.0).abs());
+    }
+    // Bound: ten steps of the full force, 10 ξ dt² = 1.8e-3 m (measured: 1.06e-3 m).
+    assert!(worst < 1.8e-3, "conic follower strays {worst} m from d0");
+}
+
+/// Kinetic energy of the followers plus their pair and leader-link potentials.
+///
+/// Semi-implicit Euler's velocities live half a step behind the positions (it is leapfrog
+/// in disguise), so the kinetic term uses the synchronised `v + ½ dt a(q)`, with the
+/// acceleration recomputed here from eq. 2.13 as an independent oracle.
+fn energy(s: &Simulation) -> f64 {
+    let (p, v) = (s.positions(), s.velocities());
+    let lead = s.leader_position();
+    let first = usize::from(s.leader_is_body());
+    let (vl, ll) = (s.params().vehicle, s.params().leader_link);
+    let dt = s.params().dt;
+    let pull = |link: &formation_core::potential::LinkParams, from: [f64; 2], to: [f64; 2]| {
+        let r = dist(from, to);
+        let f = link.magnitude(r);
+        [f * (to[0] - from[0]) / r, f * (to[1] - from[1]) / r]
+    };
+    let mut e = 0.0;
+    for i in first..p.len() {
+        let mut a = pull(&ll, p[i], lead);
+        for j in first..p.len() {
+            if j != i {
+                let b = pull(&vl, p[i], p[j]);
+                a = [a[0] + b[0], a[1] + b[1]];
+            }
+        }
+        let w = [v[i][0] + 0.5 * dt * a[0], v[i][1] + 0.5 * dt * a[1]];
+        e += 0.5 * (w[0] * w[0] + w[1] * w[1]) + ll.potential(dist(p[i], lead));
+        for j in i + 1..p.len() {
+            e += vl.potential(dist(p[i], p[j]));
+        }
+    }
+    e
+}
+
+const TEST4: &str = "[team]\nleader = [30.0, 30.0]\nfollowers = [[34.0, 30.0], [30.0, 36.0]]\n\
+    [links.leader]\nxi = 0.1\nd0 = 5.0\n[links.vehicle]\nxi = 0.01\nd0 = 3.0\n[sim]\nf_max = 0.0\nv_max = 0.0";
+
+/// Test 4: κ = 0, no saturation, static leader: total energy is conserved to 1 %.
+#[test]
+fn undamped_energy_is_conserved() {
+    let map = open_map();
+    let mut s = sim(&map, &format!("{TEST4}\nkappa = 0.0"));
+    let e0 = energy(&s);
+    let (mut lo, mut hi) = (e0, e0);
+    for _ in 0..1000 {
+        s.step();
+        let e = energy(&s);
+        lo = lo.min(e);
+        hi = hi.max(e);
+    }
+    assert!(s.leader_velocity() == [0.0, 0.0], "the static leader moved");
+    assert!(e0 > 1.0, "the test needs energy to move: {e0}");
+    assert!((hi - lo) / e0 < 0.01, "energy drifted from {e0} within [{lo}, {hi}]");
+}
+
+/// κ > 0 with a static leader: energy never rises by more than the integrator's error
+/// (semi-implicit Euler's energy oscillates by O(dt) of the power: bound 1e-3 of E0).
+#[test]
+fn damped_energy_does_not_increase() {
+    let map = open_map();
+    let mut s = sim(&map, &format!("{TEST4}\nkappa = 2.0"));
+    let e0 = energy(&s);
+    let mut prev = e0;
+    for _ in 0..1000 {
+        s.step();
+        let e = energy(&s);
+        assert!(e <= prev + 1e-3 * e0, "energy rose from {prev} to {e}");
+        prev = e;
+    }
+    assert!(prev < 0.5 * e0, "damping dissipated too little: {e0} -> {prev}");
+}
+
+/// A leader driven straight at a wall by the operator never enters it: the repulsion
+/// (3.3) stops it and, once the command is gone, pushes it back out of d_l.
+#[test]
+fn wall_is_never_entered() {
+    // Wall: pixels x >= 400 (x >= 40 m).
+    let map = write_map("wall", 600, 300, |x, _| if x >= 400 { [0; 3] } else { [255; 3] });
+    let mut s = sim(&map, "[team]\nleader = [30.0, 15.0]\nfollowers = [[20.0, 15.0]]");
+    s.set_leader_velocity([3.0, 0.0]).unwrap();
+    let mut closest = f64::INFINITY;
+    for _ in 0..3000 {
+        s.step();
+        closest = closest.min(40.0 - s.leader_position()[0] - 0.25);
+    }
+    assert!(closest > 0.0, "the leader reached the wall: clearance {closest}");
+    assert!(s.metrics().obstacle_contacts == 0 && s.metrics().min_obstacle_clearance_m > 0.0);
+    s.set_leader_velocity([0.0, 0.0]).unwrap();
+    s.run(2000);
+    let gap = 40.0 - s.leader_position()[0] - 0.25;
+    assert!(gap > closest && gap > 3.0, "not pushed back: {closest} -> {gap}");
+}
+
+/// The same scenario gives the same bits on 1, 2 and 3 threads.
+#[test]
+fn thread_count_determinism() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test05.toml");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut s = formation_core::load(&path, &[("sim.steps".into(), "400".into())]).unwrap();
+            s.run(400);
+            (s.positions(), s.velocities(), s.sonar_readings().to_vec())
+        })
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
+}
