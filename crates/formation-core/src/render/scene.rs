@@ -10,7 +10,7 @@
 use crate::Simulation;
 use crate::potential::LinkParams;
 use crate::scenario::RobotKind;
-use crate::world::{OccupancyGrid, World};
+use crate::world::{Cell, OccupancyGrid, RawGrid, World};
 
 /// One cell of a [`Map`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,6 +53,25 @@ impl Map {
     /// The world's grid.
     pub fn from_world(world: &World) -> Self {
         Self::from_grid(&world.grid)
+    }
+
+    /// A map as its loader read it, unknown cells kept (drawn grey).
+    pub fn from_raw(raw: &RawGrid) -> Self {
+        Self {
+            width: raw.width,
+            height: raw.height,
+            resolution: raw.resolution,
+            origin: raw.origin,
+            cells: raw
+                .cells
+                .iter()
+                .map(|c| match c {
+                    Cell::Free => MapCell::Free,
+                    Cell::Occupied => MapCell::Occupied,
+                    Cell::Unknown => MapCell::Unknown,
+                })
+                .collect(),
+        }
     }
 
     /// World size (m) along x and y.
@@ -260,6 +279,22 @@ impl Tracks {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn raw_maps_keep_unknown_cells() {
+        let raw = RawGrid {
+            width: 3,
+            height: 1,
+            resolution: 0.5,
+            origin: [1.0, 2.0],
+            cells: vec![Cell::Free, Cell::Occupied, Cell::Unknown],
+        };
+        let m = Map::from_raw(&raw);
+        assert_eq!(m.cells, vec![MapCell::Free, MapCell::Occupied, MapCell::Unknown]);
+        assert_eq!(m.extent(), [1.5, 0.5]);
+        let g = Map::from_grid(&OccupancyGrid::from_raw(raw, true));
+        assert_eq!(g.cells, vec![MapCell::Free, MapCell::Occupied, MapCell::Occupied]);
+    }
 
     #[test]
     fn tracks_thin_out_close_points() {
