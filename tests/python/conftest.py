@@ -73,11 +73,14 @@ def cli() -> Path:
         return Path(os.environ["FORMATION_CLI"])
     exe = REPO / "target" / "release" / "formation-cli"
     if shutil.which("cargo"):
-        subprocess.run(
+        build = subprocess.run(
             ["cargo", "build", "--release", "--quiet", "-p", "formation-cli"],
             cwd=REPO,
-            check=True,
+            capture_output=True,
+            text=True,
         )
+        if build.returncode != 0:
+            pytest.fail(f"cargo build --release -p formation-cli failed:\n{build.stderr[-4000:]}")
     if not exe.exists():
         pytest.skip("no formation-cli binary and no cargo to build it")
     return exe
