@@ -5,6 +5,8 @@ from __future__ import annotations
 import threading
 import time
 
+import pytest
+
 from formation import Simulation
 
 from conftest import WORLDS
@@ -45,3 +47,57 @@ def test_run_callback_holds_the_gil_only_for_the_callback():
     calls = []
     sim.run(2000, every=500, callback=lambda s: calls.append(threading.current_thread().name))
     assert calls == ["MainThread"] * 4
+
+
+def test_a_long_step_can_be_interrupted():
+    import _thread
+
+    sim = Simulation.from_file(WORLDS / "thesis" / "test08.toml")
+    timer = threading.Timer(0.2, _thread.interrupt_main)
+    timer.start()
+    t0 = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sim.step(10**12)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - t0 < 10.0
+    # The simulation stays usable, and counts the steps it took.
+    assert sim.steps_taken > 0
+    sim.step(1)
+
+
+def test_a_simulation_is_used_by_one_thread_at_a_time():
+    sim = Simulation.from_file(WORLDS / "thesis" / "test01_cubic_log.toml", overrides={"world.map": "open22.png"})
+    errors: list[BaseException] = []
+    started = threading.Event()
+
+    def read() -> None:
+        started.wait()
+        for _ in range(2000):
+            try:
+                sim.positions
+            except RuntimeError as e:  # already borrowed: the other thread is stepping
+                errors.append(e)
+                return
+
+    thread = threading.Thread(target=read)
+    thread.start()
+    started.set()
+    sim.step(20000)
+    thread.join()
+    # Either the reader got in between two slices or it was told the simulation is busy;
+    # it never saw a half-written state or crashed the interpreter.
+    assert all("borrow" in str(e) for e in errors)
+
+
+def test_callback_may_use_the_simulation():
+    sim = Simulation.from_file(WORLDS / "thesis" / "test08.toml")
+    seen = []
+
+    def cb(s: Simulation) -> None:
+        seen.append(s.steps_taken)
+        s.set_leader_velocity((0.5, 0.0))
+
+    assert sim.run(30, every=10, callback=cb) == 30
+    assert seen == [10, 20, 30]

@@ -25,6 +25,9 @@ const SLICE: Duration = Duration::from_millis(50);
 /// Build one with `Simulation.from_file`, `Simulation.from_toml` or `Simulation.from_dict`.
 /// Body arrays have one row a body: the leader robot first (when the leader is a robot
 /// rather than a virtual point), then the followers in scenario order.
+///
+/// One thread uses a simulation at a time: touching it from another thread while it steps
+/// raises `RuntimeError` (already borrowed). Run separate simulations in separate threads.
 #[pyclass(name = "Simulation", module = "formation")]
 #[derive(Debug)]
 pub struct PySimulation {
