@@ -1,4 +1,4 @@
-//! One simulation step at N = 256, 1024, 4096 followers in a 60 m × 60 m world with
+//! One simulation step at N = 256, 1024, 4096 holonomic (and 1024, 4096 differential) followers in a 60 m × 60 m world with
 //! obstacles and sonar on (every pair in range, d1 = 100 m as in the thesis).
 //!
 //! `cargo bench --bench step`; the world is generated, seeded, and the same every run.
@@ -21,7 +21,7 @@ fn world() -> PathBuf {
 }
 
 /// `n` followers on a lattice that avoids the pillars, and a leader crossing the world.
-fn simulation(map: &std::path::Path, n: usize) -> Simulation {
+fn simulation(map: &std::path::Path, n: usize, kind: &str) -> Simulation {
     let mut sites = Vec::new();
     let pitch = (2800.0 / n as f64).sqrt().min(2.0);
     let mut y = 1.0;
@@ -39,7 +39,7 @@ fn simulation(map: &std::path::Path, n: usize) -> Simulation {
     }
     assert_eq!(sites.len(), n, "the lattice does not fit {n} robots");
     let text = format!(
-        "[world]\nmap = {:?}\n[team]\nleader = [2.0, 2.0]\nfollowers = [{}]\n[leader]\npath = [[58.0, 58.0]]\n\
+        "[world]\nmap = {:?}\n[robots]\nkind = \"{kind}\"\n[team]\nleader = [2.0, 2.0]\nfollowers = [{}]\n[leader]\npath = [[58.0, 58.0]]\n\
          [links.vehicle]\nxi = 0.05\nd0 = 1.5\nd1 = 100.0\n[links.leader]\nxi = 0.05\nd0 = 6.0\n",
         map.display().to_string(),
         sites.join(", ")
@@ -53,13 +53,15 @@ fn step(c: &mut Criterion) {
     let map = world();
     let mut group = c.benchmark_group("step");
     group.sample_size(20);
-    for n in [256, 1024, 4096] {
-        let sim = simulation(&map, n);
-        group.throughput(Throughput::Elements(n as u64));
-        // Every measured step starts from the same state (the clone is not timed).
-        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter_batched_ref(|| sim.clone(), |s| black_box(s).step(), BatchSize::LargeInput)
-        });
+    for (kind, sizes) in [("holonomic", &[256, 1024, 4096][..]), ("differential", &[1024, 4096][..])] {
+        for &n in sizes {
+            let sim = simulation(&map, n, kind);
+            group.throughput(Throughput::Elements(n as u64));
+            // Every measured step starts from the same state (the clone is not timed).
+            group.bench_with_input(BenchmarkId::new(kind, n), &n, |b, _| {
+                b.iter_batched_ref(|| sim.clone(), |s| black_box(s).step(), BatchSize::LargeInput)
+            });
+        }
     }
     group.finish();
 }

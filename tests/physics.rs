@@ -188,3 +188,65 @@ fn thread_count_determinism() {
     assert_eq!(one, run(2));
     assert_eq!(one, run(3));
 }
+
+fn load_thesis(name: &str) -> Simulation {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis").join(name);
+    formation_core::load(&path, &[]).unwrap()
+}
+
+/// Tests 7 and 9: differential teams keep formation without collision, and Test 9's
+/// followers reach the goal region among obstacles.
+#[test]
+fn differential_teams_do_not_collide() {
+    for name in ["test07a.toml", "test07b.toml", "test09_1.toml", "test09_5.toml", "test09_10.toml"] {
+        let mut s = load_thesis(name);
+        s.run(s.scenario().sim.steps);
+        let m = s.metrics();
+        assert_eq!(m.collisions, 0, "{name}: {m:?}");
+        assert!(m.min_obstacle_clearance_m > 0.0 && m.heading_rate_rms_radps.is_some(), "{name}: {m:?}");
+        if name.starts_with("test09") {
+            assert_eq!(m.arrived_fraction, Some(1.0), "{name}: {m:?}");
+        }
+        // The HP is L = αR ahead of the centre along the heading (2.23).
+        let (c, h, hp) = (s.positions(), s.headings(), s.hp_positions());
+        for i in 0..c.len() {
+            let l = 0.25;
+            assert!(
+                (hp[i][0] - c[i][0] - l * h[i].cos()).abs() < 1e-12
+                    && (hp[i][1] - c[i][1] - l * h[i].sin()).abs() < 1e-12
+            );
+        }
+    }
+}
+
+/// The oscillation fix: damping the HP's lateral velocity lowers the turn-rate RMS of
+/// Test 9 (10 followers) by at least a third, without costing arrival or contacts.
+#[test]
+fn lateral_damping_calms_the_heading() {
+    let run = |name: &str| {
+        let mut s = load_thesis(name);
+        s.run(6000);
+        s.metrics()
+    };
+    let (plain, damped) = (run("test09_10.toml"), run("test09_10_damped.toml"));
+    let (a, b) = (plain.heading_rate_rms_radps.unwrap(), damped.heading_rate_rms_radps.unwrap());
+    assert!(b < 0.67 * a, "turn-rate RMS {a} -> {b}");
+    assert_eq!((damped.collisions, damped.arrived_fraction), (0, Some(1.0)));
+}
+
+/// A mixed team: one follower (row 2) overridden to differential among holonomic ones.
+#[test]
+fn mixed_teams_run_together() {
+    let map = open_map();
+    let mut s = sim(
+        &map,
+        "[team]\nleader = [30.0, 30.0]\nfollowers = [[26.0, 30.0], [34.0, 30.0], [30.0, 25.0]]\n\
+         [[robots.overrides]]\nrobot = 2\nkind = \"differential\"\nalpha = 0.5\n[leader]\npath = [[40.0, 30.0]]",
+    );
+    use formation_core::scenario::RobotKind::{Differential, Holonomic};
+    assert_eq!(s.kinds(), vec![Holonomic, Holonomic, Differential, Holonomic]);
+    s.run(3000);
+    let m = s.metrics();
+    assert_eq!(m.collisions, 0);
+    assert!(s.positions().iter().all(|p| p[0] > 31.0), "the team did not follow: {:?}", s.positions());
+}

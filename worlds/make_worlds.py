@@ -94,6 +94,21 @@ def main():
     lead = (6.0, 10.0)
     world("test08", 40, 20, 0.1, field, lead, [(2.0, 7.0), (2.0, 13.0), (4.0, 4.5), (4.0, 15.5)])
     world("test08_single", 40, 20, 0.1, field, lead, [(2.0, 10.0)])
+    # Test 7: differential teams in the open, 20 + 1 and 6 + 1.
+    world("open21", 40, 40, 0.1, [], (20.0, 20.0), ring((20.0, 20.0), 5.0, 6, 0.2) + ring((20.0, 20.0), 9.5, 14, 0.5))
+    world("open6", 30, 30, 0.1, [], (8.0, 15.0), ring((8.0, 15.0), 4.0, 6, 0.3))
+    # Test 9: Test 8's obstacles in a 40 m x 40 m arena, with 1, 5 and 10 followers.
+    field9 = [
+        rect(14.0, 22.0, 18.0, 28.0),
+        disc(24.0, 14.0, 3.0),
+        polygon((30.0, 40.0), (35.0, 40.0), (32.5, 27.0)),
+        rect(26.0, 26.0, 28.0, 29.0),
+    ]
+    lead9 = (6.0, 20.0)
+    rows = ring(lead9, 4.5, 10, 1.6)
+    world("test09_1", 40, 40, 0.1, field9, lead9, [(2.0, 20.0)])
+    world("test09_5", 40, 40, 0.1, field9, lead9, ring(lead9, 4.0, 5, 1.9))
+    world("test09_10", 40, 40, 0.1, field9, lead9, rows)
 
 
 if __name__ == "__main__":

@@ -49,11 +49,15 @@ pub struct Metrics {
     pub trapped: u64,
     /// Largest body speed over the run (m/s).
     pub max_speed_mps: f64,
+    /// Root mean square of the differential robots' turn rates ω over the run (rad/s);
+    /// absent without differential robots. Measures the HP oscillations of Figure 5.14.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading_rate_rms_radps: Option<f64>,
 }
 
 impl Metrics {
     /// The metric names in their fixed order (the sweep CSV's columns).
-    pub const NAMES: [&'static str; 14] = [
+    pub const NAMES: [&'static str; 15] = [
         "n_robots",
         "n_followers",
         "steps",
@@ -68,6 +72,7 @@ impl Metrics {
         "arrived_fraction",
         "trapped",
         "max_speed_mps",
+        "heading_rate_rms_radps",
     ];
 
     /// `(name, value)` pairs in [`Self::NAMES`] order, leaving out absent ones.
@@ -88,6 +93,7 @@ impl Metrics {
             self.arrived_fraction.map(Float),
             Some(Int(self.trapped)),
             Some(Float(self.max_speed_mps)),
+            self.heading_rate_rms_radps.map(Float),
         ];
         Self::NAMES.iter().zip(all).filter_map(|(n, v)| v.map(|v| (*n, v))).collect()
     }

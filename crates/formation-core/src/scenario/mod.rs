@@ -7,6 +7,7 @@
 mod load;
 mod validate;
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -116,11 +117,122 @@ pub struct RobotsConfig {
     pub inertia: f64,
     /// Initial heading (rad) of robots placed from a map.
     pub heading: f64,
+    /// Differential: damping (1/s) of the HP's lateral velocity, the fix for the HP
+    /// oscillations of thesis Figures 5.13–5.14; 0 = the thesis' control law.
+    pub lateral_damping: f64,
+    /// Differential: |v| limit (m/s); 0 = none.
+    pub speed_limit: f64,
+    /// Differential: |ω| limit (rad/s); 0 = none.
+    pub turn_rate_limit: f64,
+    /// Differential: wheel base (m) for `wheel_speed_limit`; 0 = none.
+    pub wheel_base: f64,
+    /// Differential: wheel rim speed limit (m/s); 0 = none.
+    pub wheel_speed_limit: f64,
+    /// Overrides per map colour (`red`, `green`, `blue`, `yellow`, `cyan`, `magenta`, `orange`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub groups: BTreeMap<String, RobotOverride>,
+    /// Overrides per robot (`robot` = row in `positions`, the leader robot being 0).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<RobotOverride>,
 }
 
 impl Default for RobotsConfig {
     fn default() -> Self {
-        Self { kind: RobotKind::Holonomic, radius: 0.25, alpha: 1.0, mass: 1.0, inertia: 0.03125, heading: 0.0 }
+        Self {
+            kind: RobotKind::Holonomic,
+            radius: 0.25,
+            alpha: 1.0,
+            mass: 1.0,
+            inertia: 0.03125,
+            heading: 0.0,
+            lateral_damping: 0.0,
+            speed_limit: 0.0,
+            turn_rate_limit: 0.0,
+            wheel_base: 0.0,
+            wheel_speed_limit: 0.0,
+            groups: BTreeMap::new(),
+            overrides: Vec::new(),
+        }
+    }
+}
+
+/// Body settings that a group colour or one robot overrides (every key optional).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RobotOverride {
+    /// The robot's row (in `[[robots.overrides]]` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<usize>,
+    /// Kind.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kind: Option<RobotKind>,
+    /// Radius (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    /// α.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// Mass (kg).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    /// Inertia (kg m²).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<f64>,
+    /// Initial heading (rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading: Option<f64>,
+    /// Lateral HP damping (1/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lateral_damping: Option<f64>,
+}
+
+/// One robot's resolved body settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotSpec {
+    /// The body.
+    pub body: crate::vehicle::Body,
+    /// Initial heading (rad).
+    pub heading: f64,
+}
+
+impl RobotsConfig {
+    /// The settings of robot `row` of map colour `colour`: defaults, then the colour's
+    /// group, then the robot's own overrides.
+    pub fn spec(&self, colour: Option<&str>, row: usize) -> RobotSpec {
+        let mut o = RobotOverride::default();
+        let layers = colour
+            .and_then(|c| self.groups.get(c))
+            .into_iter()
+            .chain(self.overrides.iter().filter(|r| r.robot == Some(row)));
+        for l in layers {
+            o.kind = l.kind.or(o.kind);
+            o.radius = l.radius.or(o.radius);
+            o.alpha = l.alpha.or(o.alpha);
+            o.mass = l.mass.or(o.mass);
+            o.inertia = l.inertia.or(o.inertia);
+            o.heading = l.heading.or(o.heading);
+            o.lateral_damping = l.lateral_damping.or(o.lateral_damping);
+        }
+        let kind = o.kind.unwrap_or(self.kind);
+        let radius = o.radius.unwrap_or(self.radius);
+        let alpha = o.alpha.unwrap_or(self.alpha);
+        RobotSpec {
+            body: crate::vehicle::Body {
+                kind,
+                radius,
+                l: if kind == RobotKind::Differential { alpha * radius } else { 0.0 },
+                mass: o.mass.unwrap_or(self.mass),
+                inertia: o.inertia.unwrap_or(self.inertia),
+                lateral_damping: o.lateral_damping.unwrap_or(self.lateral_damping),
+                limits: crate::vehicle::DriveLimits {
+                    speed: self.speed_limit,
+                    turn_rate: self.turn_rate_limit,
+                    wheel_base: self.wheel_base,
+                    wheel_speed: self.wheel_speed_limit,
+                },
+            },
+            heading: o.heading.unwrap_or(self.heading),
+        }
     }
 }
 

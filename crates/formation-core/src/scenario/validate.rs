@@ -1,8 +1,11 @@
 //! Validation: every value a scenario can hold is checked here, once, so that the engine
 //! built from a valid scenario cannot fail.
 
-use super::{LinkConfig, Scenario, TrackingMode};
+use super::{LinkConfig, RobotOverride, Scenario, TrackingMode};
 use crate::error::ScenarioError;
+
+/// Colours a `[robots.groups.*]` table may name: the leader's, the followers', the groups'.
+const GROUP_NAMES: [&str; 7] = ["red", "green", "blue", "yellow", "cyan", "magenta", "orange"];
 
 struct Checker<'a> {
     file: &'a str,
@@ -27,6 +30,32 @@ impl Checker<'_> {
         self.finite(&format!("{key}[0]"), p[0])?;
         self.finite(&format!("{key}[1]"), p[1])
     }
+    fn body(&self, key: &str, o: &RobotOverride) -> Result<(), ScenarioError> {
+        let k = |name: &str| format!("{key}.{name}");
+        if let Some(v) = o.radius {
+            self.positive(&k("radius"), v)?;
+        }
+        if let Some(v) = o.alpha {
+            self.finite(&k("alpha"), v)?;
+            if !(v > 0.0 && v <= 1.0) {
+                let why = "L = alpha * radius must be > 0, or A of eq. 2.28 is singular";
+                return Err(self.fail(&k("alpha"), format!("must be in (0, 1]: {why} (got {v})")));
+            }
+        }
+        for (name, v) in [("mass", o.mass), ("inertia", o.inertia)] {
+            if let Some(v) = v {
+                self.positive(&k(name), v)?;
+            }
+        }
+        if let Some(v) = o.heading {
+            self.finite(&k("heading"), v)?;
+        }
+        if let Some(v) = o.lateral_damping {
+            self.non_negative(&k("lateral_damping"), v)?;
+        }
+        Ok(())
+    }
+
     fn link(&self, key: &str, l: &LinkConfig) -> Result<(), ScenarioError> {
         self.positive(&format!("{key}.xi"), l.xi)?;
         self.positive(&format!("{key}.d0"), l.d0)?;
@@ -54,16 +83,43 @@ impl Scenario {
         let c = Checker { file: &self.source };
         c.positive("world.resolution", self.world.resolution)?;
         let r = &self.robots;
-        c.positive("robots.radius", r.radius)?;
-        c.finite("robots.alpha", r.alpha)?;
-        if !(r.alpha > 0.0 && r.alpha <= 1.0) {
-            return Err(
-                c.fail("robots.alpha", format!("must be in (0, 1]: L = alpha * radius must be > 0 (got {})", r.alpha))
-            );
+        let base = RobotOverride {
+            robot: None,
+            kind: Some(r.kind),
+            radius: Some(r.radius),
+            alpha: Some(r.alpha),
+            mass: Some(r.mass),
+            inertia: Some(r.inertia),
+            heading: Some(r.heading),
+            lateral_damping: Some(r.lateral_damping),
+        };
+        c.body("robots", &base)?;
+        for (key, v) in [
+            ("robots.speed_limit", r.speed_limit),
+            ("robots.turn_rate_limit", r.turn_rate_limit),
+            ("robots.wheel_base", r.wheel_base),
+            ("robots.wheel_speed_limit", r.wheel_speed_limit),
+        ] {
+            c.non_negative(key, v)?;
         }
-        c.positive("robots.mass", r.mass)?;
-        c.positive("robots.inertia", r.inertia)?;
-        c.finite("robots.heading", r.heading)?;
+        for (colour, o) in &r.groups {
+            if !GROUP_NAMES.contains(&colour.as_str()) {
+                let known = GROUP_NAMES.join(", ");
+                return Err(
+                    c.fail(&format!("robots.groups.{colour}"), format!("unknown colour (expected one of {known})"))
+                );
+            }
+            if o.robot.is_some() {
+                return Err(c.fail(&format!("robots.groups.{colour}.robot"), "belongs in [[robots.overrides]]"));
+            }
+            c.body(&format!("robots.groups.{colour}"), o)?;
+        }
+        for (i, o) in r.overrides.iter().enumerate() {
+            if o.robot.is_none() {
+                return Err(c.fail(&format!("robots.overrides[{i}].robot"), "is required: the robot's row"));
+            }
+            c.body(&format!("robots.overrides[{i}]"), o)?;
+        }
         for (i, p) in self.leader.path.iter().enumerate() {
             c.point(&format!("leader.path[{i}]"), *p)?;
         }

@@ -8,8 +8,9 @@ use super::measure::Tracker;
 use super::{Simulation, State, StepParams};
 use crate::error::{Error, ScenarioError, WorldError};
 use crate::leader::LeaderDriver;
-use crate::scenario::{Followers, LeaderKind, RobotKind, Scenario, UnknownPolicy};
+use crate::scenario::{Followers, LeaderKind, RobotSpec, Scenario, UnknownPolicy};
 use crate::sonar::{Repulsion, SonarParams};
+use crate::world::bitmap::GROUP_COLOURS;
 use crate::world::distance::DistanceField;
 use crate::world::placement::place_team;
 use crate::world::plan::plan_path;
@@ -33,18 +34,15 @@ impl Simulation {
         let fail = |key: &str, message: String| -> Error {
             ScenarioError::Invalid { file: scenario.source.clone(), key: key.into(), message }.into()
         };
-        if scenario.robots.kind == RobotKind::Differential {
-            return Err(fail("robots.kind", "\"differential\" robots are not available in this build yet".into()));
-        }
         // The team: leader first, then followers in row-major pixel order or list order.
-        let mut team: Vec<([f64; 2], Source)> = Vec::new();
+        let mut team: Vec<([f64; 2], Source, Option<&str>)> = Vec::new();
         match &scenario.team {
             Some(t) => {
-                team.push((t.leader, Source::Key("team.leader".into())));
+                team.push((t.leader, Source::Key("team.leader".into()), None));
                 match &t.followers {
                     Followers::List(list) => {
                         for (i, p) in list.iter().enumerate() {
-                            team.push((*p, Source::Key(format!("team.followers[{i}]"))));
+                            team.push((*p, Source::Key(format!("team.followers[{i}]")), None));
                         }
                     }
                     Followers::Count(count) => {
@@ -52,7 +50,7 @@ impl Simulation {
                         let sites =
                             place_team(&world.grid, t.leader, *count, t.layout, t.spacing, r, scenario.sim.seed)
                                 .map_err(|e| fail("team.followers", e.to_string()))?;
-                        team.extend(sites.into_iter().map(|p| (p, Source::Key("team.followers".into()))));
+                        team.extend(sites.into_iter().map(|p| (p, Source::Key("team.followers".into()), None)));
                     }
                 }
             }
@@ -64,18 +62,25 @@ impl Simulation {
                         message: "the map has no red (leader) pixel and the scenario no [team]".into(),
                     })
                 })?;
-                team.push((leader.position, Source::Pixel(leader.pixel.0, leader.pixel.1)));
+                team.push((leader.position, Source::Pixel(leader.pixel.0, leader.pixel.1), Some("red")));
                 for s in world.spawns.iter().filter(|s| s.role != Role::Leader) {
-                    team.push((s.position, Source::Pixel(s.pixel.0, s.pixel.1)));
+                    let colour = match s.role {
+                        Role::Group(g) => GROUP_COLOURS[usize::from(g)].0,
+                        _ => "green",
+                    };
+                    team.push((s.position, Source::Pixel(s.pixel.0, s.pixel.1), Some(colour)));
                 }
             }
         }
         let leader_is_body = scenario.leader.kind == LeaderKind::Robot;
-        let r = scenario.robots.radius;
-        for (i, (p, source)) in team.iter().enumerate() {
+        let first = usize::from(!leader_is_body);
+        let specs: Vec<RobotSpec> =
+            team.iter().enumerate().map(|(i, t)| scenario.robots.spec(t.2, i.saturating_sub(first))).collect();
+        for (i, (p, source, _)) in team.iter().enumerate() {
             if i == 0 && !leader_is_body {
                 continue;
             }
+            let r = specs[i].body.radius;
             let clearance = world.clearance(*p);
             if clearance < r {
                 let who = if i == 0 { "the leader".to_string() } else { format!("follower {i}") };
@@ -90,11 +95,10 @@ impl Simulation {
             }
         }
         let mut warnings = Vec::new();
-        let first = usize::from(!leader_is_body);
         for i in first..team.len() {
             for j in i + 1..team.len() {
                 let (a, b) = (team[i].0, team[j].0);
-                if (a[0] - b[0]).hypot(a[1] - b[1]) < 2.0 * r {
+                if (a[0] - b[0]).hypot(a[1] - b[1]) < specs[i].body.radius + specs[j].body.radius {
                     warnings.push(format!("robots {i} and {j} start overlapping; they will separate"));
                 }
             }
@@ -119,7 +123,9 @@ impl Simulation {
             y: team.iter().map(|t| t.0[1]).collect(),
             vx: vec![0.0; n],
             vy: vec![0.0; n],
-            heading: vec![scenario.robots.heading; n],
+            heading: specs.iter().map(|s| s.heading).collect(),
+            speed: vec![0.0; n],
+            omega: vec![0.0; n],
         };
         let field = Arc::new(DistanceField::new(&world.grid));
         let seed = scenario.sim.seed;
@@ -128,7 +134,11 @@ impl Simulation {
             scenario: scenario.clone(),
             params,
             leader_is_body,
-            radius: vec![r; n],
+            radius: specs.iter().map(|s| s.body.radius).collect(),
+            bodies: specs.iter().map(|s| s.body).collect(),
+            hp_velocity: vec![[0.0; 2]; n],
+            pair_x: vec![0.0; n],
+            pair_y: vec![0.0; n],
             initial: state.clone(),
             state,
             initial_driver: driver.clone(),
@@ -137,7 +147,7 @@ impl Simulation {
             steps: 0,
             force: vec![[0.0; 2]; n],
             repulsion: vec![[0.0; 2]; n],
-            readings: vec![f64::INFINITY; n * sonar.len()],
+            readings: vec![f64::INFINITY; n * sonar.len().max(1)],
             nearest: vec![f64::INFINITY; n],
             clearance: vec![f64::INFINITY; n],
             random_rngs: streams(seed, 1, n),

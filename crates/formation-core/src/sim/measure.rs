@@ -16,6 +16,8 @@ pub(crate) struct Tracker {
     obstacle_contact: Vec<bool>,
     obstacle_contacts: u64,
     max_speed: f64,
+    turn_rate_sq: f64,
+    turn_rate_samples: u64,
     wall_time: f64,
 }
 
@@ -34,6 +36,8 @@ impl Tracker {
             obstacle_contact: vec![false; n],
             obstacle_contacts: 0,
             max_speed: 0.0,
+            turn_rate_sq: 0.0,
+            turn_rate_samples: 0,
             wall_time: 0.0,
         }
     }
@@ -90,6 +94,8 @@ impl Tracker {
             arrived_fraction: arrived.map(|a| a as f64 / nf as f64),
             trapped: (1..n).filter(|&i| (s.x[i] - lx).hypot(s.y[i] - ly) > trap).count() as u64,
             max_speed_mps: self.max_speed,
+            heading_rate_rms_radps: (self.turn_rate_samples > 0)
+                .then(|| (self.turn_rate_sq / self.turn_rate_samples as f64).sqrt()),
         }
     }
 }
@@ -112,6 +118,10 @@ impl Simulation {
         t.candidates.clear();
         for i in first..n {
             t.max_speed = t.max_speed.max(s.vx[i].hypot(s.vy[i]));
+            if self.bodies[i].kind == crate::scenario::RobotKind::Differential {
+                t.turn_rate_sq += s.omega[i] * s.omega[i];
+                t.turn_rate_samples += 1;
+            }
             let c = self.clearance[i];
             t.min_clearance = t.min_clearance.min(c);
             if !t.obstacle_contact[i] && c < 0.0 {

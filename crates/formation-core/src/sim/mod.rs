@@ -18,6 +18,7 @@ use crate::metrics::Metrics;
 use crate::potential::LinkParams;
 use crate::scenario::Scenario;
 use crate::sonar::{Repulsion, SonarParams};
+use crate::vehicle::{self, Body};
 use crate::world::World;
 use crate::world::distance::DistanceField;
 
@@ -54,6 +55,10 @@ pub(crate) struct State {
     pub vx: Vec<f64>,
     pub vy: Vec<f64>,
     pub heading: Vec<f64>,
+    /// Differential robots' forward speed v (m/s); unused for holonomic ones.
+    pub speed: Vec<f64>,
+    /// Differential robots' turn rate ω (rad/s).
+    pub omega: Vec<f64>,
 }
 
 /// A running simulation.
@@ -66,6 +71,7 @@ pub struct Simulation {
     sonar: SonarParams,
     leader_is_body: bool,
     radius: Vec<f64>,
+    bodies: Vec<Body>,
     state: State,
     initial: State,
     driver: LeaderDriver,
@@ -74,6 +80,9 @@ pub struct Simulation {
     steps: u64,
     // Scratch, reused every step.
     force: Vec<[f64; 2]>,
+    hp_velocity: Vec<[f64; 2]>,
+    pair_x: Vec<f64>,
+    pair_y: Vec<f64>,
     repulsion: Vec<[f64; 2]>,
     readings: Vec<f64>,
     nearest: Vec<f64>,
@@ -135,7 +144,13 @@ impl Simulation {
     /// Holonomic points (m): where the control force applies (2.23). For holonomic robots
     /// this is the body centre.
     pub fn hp_positions(&self) -> Vec<[f64; 2]> {
-        self.positions()
+        (self.first_body()..self.state.x.len())
+            .map(|i| vehicle::hp_position([self.state.x[i], self.state.y[i]], self.state.heading[i], self.bodies[i].l))
+            .collect()
+    }
+    /// Robot kinds, row by row.
+    pub fn kinds(&self) -> Vec<crate::scenario::RobotKind> {
+        self.bodies[self.first_body()..].iter().map(|b| b.kind).collect()
     }
     /// Body velocities (m/s).
     pub fn velocities(&self) -> Vec<[f64; 2]> {
@@ -160,6 +175,9 @@ impl Simulation {
     /// Sonar readings of the last step, `n_bodies × n_bearings` row-major (m from the
     /// boundary; `f64::INFINITY` for no echo).
     pub fn sonar_readings(&self) -> &[f64] {
+        if self.sonar.is_empty() {
+            return &[];
+        }
         &self.readings[self.first_body() * self.sonar.len()..]
     }
     /// Number of sonar bearings.

@@ -7,6 +7,8 @@ use rayon::prelude::*;
 
 use super::Simulation;
 use super::pairs::{PairInputs, interaction_force};
+use crate::scenario::RobotKind;
+use crate::vehicle::{self, DiffState};
 
 /// Scales `v` down to length `max` when it is longer (`max = 0`: no limit).
 #[inline]
@@ -21,21 +23,24 @@ const MIN_TASK: usize = 8;
 impl Simulation {
     /// Advances the simulation by one time step `dt`.
     ///
-    /// The control of follower i is eq. 3.4: `u_i = Σ_j F_I(q_ij) + F_leader − κ v_i +
+    /// Forces act on each robot's holonomic point (HP; the centre for holonomic robots).
+    /// The control of follower i is eq. 3.4: `c_i = Σ_j F_I(q_ij) + F_leader − κ q̇_i +
     /// F_rep(q_i) + τ_rand`, saturated at `f_max`; the leader robot's is
-    /// `κ (v_cmd − v_L) + F_rep,L`. Semi-implicit Euler: `v ← sat(v + u dt, v_max)`, then
-    /// `q ← q + v dt`. A virtual leader moves kinematically at `v_cmd`.
+    /// `κ (v_cmd − q̇_L) + F_rep,L`. Holonomic robots integrate `q̈ = c` by semi-implicit
+    /// Euler (`v ← sat(v + c dt, v_max)`, `q ← q + v dt`); differential ones apply the
+    /// linearising `(F, τ)` of eq. 2.28 to (2.21). A virtual leader moves at `v_cmd`.
     pub fn step(&mut self) {
         let start = Instant::now();
         let p = self.params;
         let n = self.state.x.len();
         let first = usize::from(!self.leader_is_body);
         let v_cmd = self.driver.command([self.state.x[0], self.state.y[0]]);
+        self.update_holonomic_points();
 
         // 1. Sensing: sonar repulsion and the clearance a metric may need, per body.
         {
-            let (world, field, sonar, state, radius) =
-                (&*self.world, &*self.field, &self.sonar, &self.state, &self.radius);
+            let (world, field, sonar, state, bodies) =
+                (&*self.world, &*self.field, &self.sonar, &self.state, &self.bodies);
             let threshold = self.tracker.clearance_threshold();
             let stride = sonar.len().max(1);
             let h = world.grid.resolution();
@@ -50,29 +55,33 @@ impl Simulation {
                 .for_each(|(k, (((rep, out), clr), rng))| {
                     let i = first + k;
                     let q = [state.x[i], state.y[i]];
-                    let r = radius[i];
+                    let body = &bodies[i];
                     let rp = if i == 0 { p.leader_repulsion } else { p.repulsion };
-                    *rep = if sonar.is_empty() { [0.0; 2] } else { sonar.sense(world, q, None, r, rp, rng, out) };
+                    // World-fixed bearings for holonomic robots, body-fixed for differential.
+                    let heading = (body.kind == RobotKind::Differential).then_some(state.heading[i]);
+                    *rep = if sonar.is_empty() {
+                        [0.0; 2]
+                    } else {
+                        sonar.sense(world, q, heading, body.radius, rp, rng, out)
+                    };
                     // A lower bound on the obstacle distance skips the exact query for robots
                     // that cannot change the clearance metric this step.
                     let (cx, cy) = world.grid.cell_of(q);
                     let edge = (q[0] - lo[0]).min(q[1] - lo[1]).min(hi[0] - q[0]).min(hi[1] - q[1]);
                     let bound = (field.at(cx, cy) - h * std::f64::consts::SQRT_2).min(edge);
-                    *clr = if bound - r >= threshold { f64::INFINITY } else { world.clearance(q) - r };
+                    *clr =
+                        if bound - body.radius >= threshold { f64::INFINITY } else { world.clearance(q) - body.radius };
                 });
         }
 
-        // 2. The control law of every follower.
+        // 2. The control law of every follower, at its HP.
         {
-            let state = &self.state;
-            let inputs = PairInputs {
-                xs: &state.x,
-                ys: &state.y,
-                vehicle: p.vehicle,
-                leader: p.leader_link,
-                leader_is_body: self.leader_is_body,
-            };
-            let repulsion = &self.repulsion;
+            let hv = &self.hp_velocity;
+            let xs: &[f64] = &self.pair_x;
+            let ys: &[f64] = &self.pair_y;
+            let inputs =
+                PairInputs { xs, ys, vehicle: p.vehicle, leader: p.leader_link, leader_is_body: self.leader_is_body };
+            let (repulsion, bodies, heading) = (&self.repulsion, &self.bodies, &self.state.heading);
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
@@ -82,9 +91,10 @@ impl Simulation {
                 .for_each(|(k, ((f, near), rng))| {
                     let i = k + 1;
                     let (fi, nn) = interaction_force(&inputs, i);
+                    let lat = vehicle::lateral_damping(&bodies[i], heading[i], hv[i]);
                     let mut u = [
-                        fi[0] + repulsion[i][0] - p.kappa * state.vx[i],
-                        fi[1] + repulsion[i][1] - p.kappa * state.vy[i],
+                        fi[0] + repulsion[i][0] - p.kappa * hv[i][0] + lat[0],
+                        fi[1] + repulsion[i][1] - p.kappa * hv[i][1] + lat[1],
                     ];
                     if let Some((lo, hi)) = p.random {
                         u[0] += lo + (hi - lo) * rng.random::<f64>();
@@ -95,9 +105,9 @@ impl Simulation {
                 });
         }
         if self.leader_is_body {
-            let rep = self.repulsion[0];
-            let u =
-                [p.kappa * (v_cmd[0] - self.state.vx[0]) + rep[0], p.kappa * (v_cmd[1] - self.state.vy[0]) + rep[1]];
+            let (rep, hv) = (self.repulsion[0], self.hp_velocity[0]);
+            let lat = vehicle::lateral_damping(&self.bodies[0], self.state.heading[0], hv);
+            let u = [p.kappa * (v_cmd[0] - hv[0]) + rep[0] + lat[0], p.kappa * (v_cmd[1] - hv[1]) + rep[1] + lat[1]];
             self.force[0] = saturate(u, p.f_max);
         }
 
@@ -107,18 +117,52 @@ impl Simulation {
         // 4. Integration.
         let s = &mut self.state;
         for i in 0..n {
-            let v = if i == 0 && !self.leader_is_body {
-                v_cmd
-            } else {
-                saturate([s.vx[i] + self.force[i][0] * p.dt, s.vy[i] + self.force[i][1] * p.dt], p.v_max)
-            };
-            s.vx[i] = v[0];
-            s.vy[i] = v[1];
-            s.x[i] += v[0] * p.dt;
-            s.y[i] += v[1] * p.dt;
+            if i == 0 && !self.leader_is_body {
+                s.vx[0] = v_cmd[0];
+                s.vy[0] = v_cmd[1];
+                s.x[0] += v_cmd[0] * p.dt;
+                s.y[0] += v_cmd[1] * p.dt;
+                continue;
+            }
+            let body = &self.bodies[i];
+            match body.kind {
+                RobotKind::Holonomic => {
+                    let v = saturate([s.vx[i] + self.force[i][0] * p.dt, s.vy[i] + self.force[i][1] * p.dt], p.v_max);
+                    s.vx[i] = v[0];
+                    s.vy[i] = v[1];
+                    s.x[i] += v[0] * p.dt;
+                    s.y[i] += v[1] * p.dt;
+                }
+                RobotKind::Differential => {
+                    let mut d =
+                        DiffState { r: [s.x[i], s.y[i]], theta: s.heading[i], v: s.speed[i], omega: s.omega[i] };
+                    vehicle::step_differential(body, &mut d, self.force[i], p.v_max, p.dt);
+                    let (sn, cs) = d.theta.sin_cos();
+                    (s.x[i], s.y[i], s.heading[i], s.speed[i], s.omega[i]) = (d.r[0], d.r[1], d.theta, d.v, d.omega);
+                    (s.vx[i], s.vy[i]) = (d.v * cs, d.v * sn);
+                }
+            }
         }
         self.steps += 1;
         self.time = self.steps as f64 * p.dt;
         self.tracker.add_wall_time(start.elapsed().as_secs_f64());
+    }
+
+    /// HP positions and velocities of the state at t (2.23, 2.24); also the columns the
+    /// pair pass reads.
+    fn update_holonomic_points(&mut self) {
+        let s = &self.state;
+        for (i, b) in self.bodies.iter().enumerate() {
+            let (q, qd) = match b.kind {
+                RobotKind::Holonomic => ([s.x[i], s.y[i]], [s.vx[i], s.vy[i]]),
+                RobotKind::Differential => (
+                    vehicle::hp_position([s.x[i], s.y[i]], s.heading[i], b.l),
+                    vehicle::hp_velocity(s.heading[i], s.speed[i], s.omega[i], b.l),
+                ),
+            };
+            self.hp_velocity[i] = qd;
+            self.pair_x[i] = q[0];
+            self.pair_y[i] = q[1];
+        }
     }
 }

@@ -31,27 +31,24 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
     let step_x: i64 = if dir[0] > 0.0 { 1 } else { -1 };
     let step_y: i64 = if dir[1] > 0.0 { 1 } else { -1 };
     // Time to cross the next vertical (x) and horizontal (y) cell boundary, computed from
-    // the boundary's index each time so that no error accumulates along long rays.
-    let t_at = |c: i64, step: i64, p: f64, d: f64| -> f64 {
-        if d == 0.0 {
-            f64::INFINITY
-        } else {
-            let boundary = (c + i64::from(step > 0)) as f64 * h;
-            (boundary - p) / d
-        }
+    // the boundary's index each time (no error accumulates along long rays), with the
+    // division hoisted out of the loop.
+    let inv = [1.0 / dir[0], 1.0 / dir[1]];
+    let t_at = |c: i64, step: i64, p: f64, axis: usize| -> f64 {
+        if dir[axis] == 0.0 { f64::INFINITY } else { ((c + i64::from(step > 0)) as f64 * h - p) * inv[axis] }
     };
-    let mut tx = t_at(cx, step_x, px, dir[0]);
-    let mut ty = t_at(cy, step_y, py, dir[1]);
+    let mut tx = t_at(cx, step_x, px, 0);
+    let mut ty = t_at(cy, step_y, py, 1);
     loop {
         let t = if tx < ty {
             cx += step_x;
             let t = tx;
-            tx = t_at(cx, step_x, px, dir[0]);
+            tx = t_at(cx, step_x, px, 0);
             t
         } else {
             cy += step_y;
             let t = ty;
-            ty = t_at(cy, step_y, py, dir[1]);
+            ty = t_at(cy, step_y, py, 1);
             t
         };
         if t > max {
