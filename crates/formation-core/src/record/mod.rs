@@ -30,6 +30,12 @@ pub use error::RecordError;
 pub use reader::Recording;
 pub use writer::{RecordSummary, Recorder};
 
+/// The builders of the messages a recording carries, one a topic, for other sinks of the
+/// same messages (the CLI's live server). Each stamps its message with time `t`.
+pub mod build {
+    pub use super::writer::{leader_path, links, metrics, robots, sonar, transforms, world_grid};
+}
+
 /// The fixed frame every message is expressed in.
 pub const FRAME: &str = "world";
 

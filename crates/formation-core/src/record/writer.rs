@@ -224,24 +224,12 @@ impl Recorder {
         let driver = sim.driver();
         let path_key = (driver.path().to_vec(), driver.next_waypoint());
         if self.last_path.as_ref() != Some(&path_key) {
-            let mut e = SceneEntity::new("leader/path", stamp);
-            e.lines.push(line(LINE_STRIP, &scene.leader_path, 0.02, 2.0, pal::PATH));
-            self.write(self.channels.path, t, &update(vec![e]))?;
+            self.write(self.channels.path, t, &leader_path(&scene, stamp))?;
             self.last_path = Some(path_key);
         }
         self.write(self.channels.robots, t, &robots(&scene, stamp))?;
-        let mut vehicle = SceneEntity::new("links/vehicle", stamp);
-        let mut leader = SceneEntity::new("links/leader", stamp);
-        let ends = |k: LinkKind| -> Vec<[f64; 2]> {
-            scene.links.iter().filter(|l| l.kind == k).flat_map(|l| [l.a, l.b]).collect()
-        };
-        vehicle.lines.push(line(LINE_LIST, &ends(LinkKind::Vehicle), 0.1, 2.0, pal::LINK));
-        leader.lines.push(line(LINE_LIST, &ends(LinkKind::Leader), 0.11, 2.0, pal::LEADER_LINK));
-        self.write(self.channels.links, t, &update(vec![vehicle, leader]))?;
-        let mut sonar = SceneEntity::new("sonar", stamp);
-        let rays: Vec<[f64; 2]> = scene.sonar.iter().flat_map(|r| [r[0], r[1]]).collect();
-        sonar.lines.push(line(LINE_LIST, &rays, 0.05, 1.0, pal::SONAR));
-        self.write(self.channels.sonar, t, &update(vec![sonar]))?;
+        self.write(self.channels.links, t, &links(&scene, stamp))?;
+        self.write(self.channels.sonar, t, &sonar(&scene, stamp))?;
         self.write(self.channels.tf, t, &transforms(&scene, stamp))?;
         self.write(self.channels.metrics, t, &metrics(sim, stamp))?;
         self.last_step = Some(sim.steps_taken());
@@ -316,9 +304,36 @@ fn role(value: &str) -> Vec<KeyValuePair> {
     vec![KeyValuePair { key: "role".into(), value: value.into() }]
 }
 
+/// `/leader/path`: the leader's remaining path as a line strip.
+pub fn leader_path(scene: &Scene, t: Time) -> SceneUpdate {
+    let mut e = SceneEntity::new("leader/path", t);
+    e.lines.push(line(LINE_STRIP, &scene.leader_path, 0.02, 2.0, pal::PATH));
+    update(vec![e])
+}
+
+/// `/links`: the active links, vehicle–vehicle and vehicle–leader, as two line lists.
+pub fn links(scene: &Scene, t: Time) -> SceneUpdate {
+    let mut vehicle = SceneEntity::new("links/vehicle", t);
+    let mut leader = SceneEntity::new("links/leader", t);
+    let ends = |k: LinkKind| -> Vec<[f64; 2]> {
+        scene.links.iter().filter(|l| l.kind == k).flat_map(|l| [l.a, l.b]).collect()
+    };
+    vehicle.lines.push(line(LINE_LIST, &ends(LinkKind::Vehicle), 0.1, 2.0, pal::LINK));
+    leader.lines.push(line(LINE_LIST, &ends(LinkKind::Leader), 0.11, 2.0, pal::LEADER_LINK));
+    update(vec![vehicle, leader])
+}
+
+/// `/sonar`: the sonar rays with an echo, as one line list.
+pub fn sonar(scene: &Scene, t: Time) -> SceneUpdate {
+    let mut sonar = SceneEntity::new("sonar", t);
+    let rays: Vec<[f64; 2]> = scene.sonar.iter().flat_map(|r| [r[0], r[1]]).collect();
+    sonar.lines.push(line(LINE_LIST, &rays, 0.05, 1.0, pal::SONAR));
+    update(vec![sonar])
+}
+
 /// `/robots`: one entity a robot, `leader` and `follower/1`…, cylinders coloured by role; a
 /// virtual leader is a small sphere.
-fn robots(scene: &Scene, t: Time) -> SceneUpdate {
+pub fn robots(scene: &Scene, t: Time) -> SceneUpdate {
     let mut entities = Vec::with_capacity(scene.followers.len() + 1);
     let mut leader = SceneEntity::new("leader", t);
     let l = scene.leader;
@@ -347,7 +362,7 @@ fn robots(scene: &Scene, t: Time) -> SceneUpdate {
 }
 
 /// `/tf`: a frame a robot (`leader`, `follower/1`, …) in the world frame.
-fn transforms(scene: &Scene, t: Time) -> FrameTransforms {
+pub fn transforms(scene: &Scene, t: Time) -> FrameTransforms {
     let frame = |id: String, d: &crate::render::Disc| FrameTransform {
         timestamp: t,
         parent_frame_id: FRAME.into(),
@@ -362,7 +377,7 @@ fn transforms(scene: &Scene, t: Time) -> FrameTransforms {
 
 /// `/metrics`: every metric but the wall-clock time, which would make the file differ from
 /// run to run.
-fn metrics(sim: &Simulation, t: Time) -> serde_json::Value {
+pub fn metrics(sim: &Simulation, t: Time) -> serde_json::Value {
     let mut m = serde_json::Map::new();
     m.insert("timestamp".into(), serde_json::json!({ "sec": t.sec, "nsec": t.nsec }));
     for (name, value) in sim.metrics().entries() {
@@ -385,7 +400,7 @@ fn metrics(sim: &Simulation, t: Time) -> serde_json::Value {
 pub(super) const GRID_FIELDS: [&str; 5] = ["occupancy", "red", "green", "blue", "alpha"];
 
 /// `/world`: the occupancy grid, row-major from the bottom row, one 5-byte cell each.
-fn world_grid(sim: &Simulation, t: Time) -> Grid {
+pub fn world_grid(sim: &Simulation, t: Time) -> Grid {
     let g = &sim.world().grid;
     let stride = GRID_FIELDS.len();
     let mut data = Vec::with_capacity(g.cells().len() * stride);
