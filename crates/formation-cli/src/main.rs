@@ -6,6 +6,8 @@
 mod output;
 mod render;
 mod run;
+#[cfg(feature = "serve")]
+mod serve;
 mod validate;
 
 use std::path::PathBuf;
@@ -30,6 +32,9 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// Redraw figures (PNG, GIF) from a recording made by `run --record`.
     Render(render::RenderArgs),
+    /// Run a scenario live: Foxglove WebSocket on --port, the bundled page on --http-port.
+    #[cfg(feature = "serve")]
+    Serve(serve::ServeArgs),
 }
 
 /// Options every command that loads a scenario shares.
@@ -105,6 +110,8 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(&args),
         Command::Validate(args) => validate::validate(&args),
         Command::Render(args) => render::render(&args),
+        #[cfg(feature = "serve")]
+        Command::Serve(args) => serve::serve(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
