@@ -94,6 +94,7 @@ def main():
     lead = (6.0, 10.0)
     world("test08", 40, 20, 0.1, field, lead, [(2.0, 7.0), (2.0, 13.0), (4.0, 4.5), (4.0, 15.5)])
     world("test08_single", 40, 20, 0.1, field, lead, [(2.0, 10.0)])
+    world("test12", 40, 20, 0.1, field, lead, [(2.0, 7.0), (2.0, 13.0), (3.0, 10.0)])
     # Test 7: differential teams in the open, 20 + 1 and 6 + 1.
     world("open21", 40, 40, 0.1, [], (20.0, 20.0), ring((20.0, 20.0), 5.0, 6, 0.2) + ring((20.0, 20.0), 9.5, 14, 0.5))
     world("open6", 30, 30, 0.1, [], (8.0, 15.0), ring((8.0, 15.0), 4.0, 6, 0.3))
@@ -109,6 +110,42 @@ def main():
     world("test09_1", 40, 40, 0.1, field9, lead9, [(2.0, 20.0)])
     world("test09_5", 40, 40, 0.1, field9, lead9, ring(lead9, 4.0, 5, 1.9))
     world("test09_10", 40, 40, 0.1, field9, lead9, rows)
+    traps()
+
+
+def walls(*segments, t=0.6):
+    """Axis-aligned wall rectangles from segments ((x0, y0), (x1, y1)) of thickness t."""
+    out = []
+    for (x0, y0), (x1, y1) in segments:
+        out.append(rect(min(x0, x1) - t / 2, min(y0, y1) - t / 2, max(x0, x1) + t / 2, max(y0, y1) + t / 2))
+    return out
+
+
+def traps():
+    """Six 40 m x 30 m trap worlds (worlds/traps/): the start on the left, four followers."""
+    start = (5.0, 15.0)
+    team = [(2.0, 12.5), (2.0, 17.5), (3.5, 10.0), (3.5, 20.0)]
+    worlds = {
+        # A cup open toward the start: followers pulled straight at the leader fall in.
+        "cup": walls(((24.0, 8.0), (24.0, 22.0)), ((15.0, 8.0), (24.0, 8.0)), ((15.0, 22.0), (24.0, 22.0))),
+        # A wall across the arena with one 3 m gap near the top.
+        "gap": walls(((20.0, 0.0), (20.0, 23.5)), ((20.0, 27.0), (20.0, 30.0))),
+        # An S: two walls from opposite sides.
+        "s_corridor": walls(((13.0, 0.0), (13.0, 21.0)), ((27.0, 9.0), (27.0, 30.0))),
+        # A field of pillars.
+        "pillars": [disc(x, y, 1.2) for x in (12.0, 17.0, 22.0, 27.0, 32.0) for y in (5.0, 10.0, 15.0, 20.0, 25.0)
+                    if (x + y) % 10 != 2],
+        # Three rooms joined by doors at opposite ends.
+        "rooms": walls(((14.0, 0.0), (14.0, 3.5)), ((14.0, 7.5), (14.0, 30.0)),
+                       ((27.0, 0.0), (27.0, 22.5)), ((27.0, 26.5), (27.0, 30.0))),
+        # A two-turn square spiral with the goal at its centre.
+        "spiral": walls(((7.0, 3.0), (35.0, 3.0)), ((7.0, 27.0), (35.0, 27.0)), ((7.0, 3.0), (7.0, 27.0)),
+                        ((35.0, 3.0), (35.0, 12.5)), ((35.0, 17.5), (35.0, 27.0)),
+                        ((13.0, 8.5), (29.0, 8.5)), ((13.0, 21.5), (29.0, 21.5)), ((29.0, 8.5), (29.0, 21.5)),
+                        ((13.0, 8.5), (13.0, 12.5)), ((13.0, 17.5), (13.0, 21.5))),
+    }
+    for name, shapes in worlds.items():
+        world(name, 40, 30, 0.1, shapes, start, team, folder="traps")
 
 
 if __name__ == "__main__":

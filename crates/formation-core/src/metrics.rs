@@ -53,11 +53,17 @@ pub struct Metrics {
     /// absent without differential robots. Measures the HP oscillations of Figure 5.14.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub heading_rate_rms_radps: Option<f64>,
+    /// Mean time (s) a follower spent tracking a logged point instead of the leader (3.3).
+    pub tracking_time_s: f64,
+    /// Times a follower switched between the leader and a logged point, either way.
+    pub cap_switches: u64,
+    /// Most vehicle links dropped at once (3.3.2), counting each robot's side.
+    pub broken_links_max: u64,
 }
 
 impl Metrics {
     /// The metric names in their fixed order (the sweep CSV's columns).
-    pub const NAMES: [&'static str; 15] = [
+    pub const NAMES: [&'static str; 18] = [
         "n_robots",
         "n_followers",
         "steps",
@@ -73,6 +79,9 @@ impl Metrics {
         "trapped",
         "max_speed_mps",
         "heading_rate_rms_radps",
+        "tracking_time_s",
+        "cap_switches",
+        "broken_links_max",
     ];
 
     /// `(name, value)` pairs in [`Self::NAMES`] order, leaving out absent ones.
@@ -94,6 +103,9 @@ impl Metrics {
             Some(Int(self.trapped)),
             Some(Float(self.max_speed_mps)),
             self.heading_rate_rms_radps.map(Float),
+            Some(Float(self.tracking_time_s)),
+            Some(Int(self.cap_switches)),
+            Some(Int(self.broken_links_max)),
         ];
         Self::NAMES.iter().zip(all).filter_map(|(n, v)| v.map(|v| (*n, v))).collect()
     }

@@ -1,7 +1,7 @@
 //! Validation: every value a scenario can hold is checked here, once, so that the engine
 //! built from a valid scenario cannot fail.
 
-use super::{LinkConfig, RobotOverride, Scenario, TrackingMode};
+use super::{LinkConfig, RobotOverride, Scenario};
 use crate::error::ScenarioError;
 
 /// Colours a `[robots.groups.*]` table may name: the leader's, the followers', the groups'.
@@ -150,12 +150,6 @@ impl Scenario {
             );
         }
         let t = &self.tracking;
-        if t.mode != TrackingMode::Off {
-            return Err(c.fail(
-                "tracking.mode",
-                "only \"off\" is available in this build (v1, v2 and los come with the escape work)",
-            ));
-        }
         if t.log_len == 0 {
             return Err(c.fail("tracking.log_len", "must be >= 1"));
         }

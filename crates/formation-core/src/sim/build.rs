@@ -10,6 +10,7 @@ use crate::error::{Error, ScenarioError, WorldError};
 use crate::leader::LeaderDriver;
 use crate::scenario::{Followers, LeaderKind, RobotSpec, Scenario, UnknownPolicy};
 use crate::sonar::{Repulsion, SonarParams};
+use crate::tracking::TrackLog;
 use crate::world::bitmap::GROUP_COLOURS;
 use crate::world::distance::DistanceField;
 use crate::world::placement::place_team;
@@ -137,8 +138,11 @@ impl Simulation {
             radius: specs.iter().map(|s| s.body.radius).collect(),
             bodies: specs.iter().map(|s| s.body).collect(),
             hp_velocity: vec![[0.0; 2]; n],
-            pair_x: vec![0.0; n],
-            pair_y: vec![0.0; n],
+            pair_x: state.x.clone(),
+            pair_y: state.y.clone(),
+            track_log: TrackLog::new(scenario.tracking.log_len, scenario.tracking.log_spacing),
+            caps: vec![None; n],
+            dropped: vec![0; n],
             initial: state.clone(),
             state,
             initial_driver: driver.clone(),
@@ -173,6 +177,9 @@ impl Simulation {
         self.random_rngs = streams(seed, 1, n);
         self.sonar_rngs = streams(seed, 2, n);
         self.readings.fill(f64::INFINITY);
+        self.track_log = TrackLog::new(self.scenario.tracking.log_len, self.scenario.tracking.log_spacing);
+        self.caps.fill(None);
+        self.dropped.fill(0);
         self.tracker = Tracker::new(n, self.current_clearance());
     }
 }

@@ -18,6 +18,10 @@ pub(crate) struct Tracker {
     max_speed: f64,
     turn_rate_sq: f64,
     turn_rate_samples: u64,
+    was_tracking: Vec<bool>,
+    tracking_steps: u64,
+    cap_switches: u64,
+    broken_max: u64,
     wall_time: f64,
 }
 
@@ -38,6 +42,10 @@ impl Tracker {
             max_speed: 0.0,
             turn_rate_sq: 0.0,
             turn_rate_samples: 0,
+            was_tracking: vec![false; n],
+            tracking_steps: 0,
+            cap_switches: 0,
+            broken_max: 0,
             wall_time: 0.0,
         }
     }
@@ -94,6 +102,9 @@ impl Tracker {
             arrived_fraction: arrived.map(|a| a as f64 / nf as f64),
             trapped: (1..n).filter(|&i| (s.x[i] - lx).hypot(s.y[i] - ly) > trap).count() as u64,
             max_speed_mps: self.max_speed,
+            tracking_time_s: if nf > 0 { self.tracking_steps as f64 * sim.params.dt / nf as f64 } else { 0.0 },
+            cap_switches: self.cap_switches,
+            broken_links_max: self.broken_max,
             heading_rate_rms_radps: (self.turn_rate_samples > 0)
                 .then(|| (self.turn_rate_sq / self.turn_rate_samples as f64).sqrt()),
         }
@@ -116,6 +127,15 @@ impl Simulation {
         let s = &self.state;
         let r_max = self.radius.iter().copied().fold(0.0, f64::max);
         t.candidates.clear();
+        let mut dropped = 0u64;
+        for i in 1..n {
+            let tracking = self.caps[i].is_some();
+            t.tracking_steps += u64::from(tracking);
+            t.cap_switches += u64::from(tracking != t.was_tracking[i]);
+            t.was_tracking[i] = tracking;
+            dropped += u64::from(self.dropped[i]);
+        }
+        t.broken_max = t.broken_max.max(dropped);
         for i in first..n {
             t.max_speed = t.max_speed.max(s.vx[i].hypot(s.vy[i]));
             if self.bodies[i].kind == crate::scenario::RobotKind::Differential {

@@ -18,6 +18,7 @@ use crate::metrics::Metrics;
 use crate::potential::LinkParams;
 use crate::scenario::Scenario;
 use crate::sonar::{Repulsion, SonarParams};
+use crate::tracking::{Cap, TrackLog};
 use crate::vehicle::{self, Body};
 use crate::world::World;
 use crate::world::distance::DistanceField;
@@ -83,6 +84,9 @@ pub struct Simulation {
     hp_velocity: Vec<[f64; 2]>,
     pair_x: Vec<f64>,
     pair_y: Vec<f64>,
+    track_log: TrackLog,
+    caps: Vec<Cap>,
+    dropped: Vec<u32>,
     repulsion: Vec<[f64; 2]>,
     readings: Vec<f64>,
     nearest: Vec<f64>,
@@ -183,6 +187,16 @@ impl Simulation {
     /// Number of sonar bearings.
     pub fn n_bearings(&self) -> usize {
         self.sonar.len()
+    }
+    /// Each follower's current attraction point while it tracks the leader's log (3.3),
+    /// `None` while it follows the leader directly; one entry per follower.
+    pub fn attraction_points(&self) -> Vec<Option<[f64; 2]>> {
+        let head = [self.pair_x[0], self.pair_y[0]];
+        self.caps[1..].iter().map(|c| c.map(|id| self.track_log.point(head, self.track_log.position_of(id)))).collect()
+    }
+    /// Vehicle links each follower dropped in the last step (3.3.2); one entry per follower.
+    pub fn dropped_links(&self) -> &[u32] {
+        &self.dropped[1..]
     }
     /// The leader's driver (path and operator command).
     pub fn driver(&self) -> &LeaderDriver {

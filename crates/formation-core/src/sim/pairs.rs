@@ -5,8 +5,9 @@
 //! so results are bit-identical on any number of threads.
 
 use crate::potential::LinkParams;
+pub(crate) use crate::tracking::Link;
 
-/// What the pass reads: positions at time t and the two link types.
+/// What the pass reads: positions at time t and the vehicle link.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct PairInputs<'a> {
     /// x of every body, leader at index 0.
@@ -15,8 +16,6 @@ pub(crate) struct PairInputs<'a> {
     pub ys: &'a [f64],
     /// Vehicle–vehicle link.
     pub vehicle: LinkParams,
-    /// Vehicle–leader link.
-    pub leader: LinkParams,
     /// Whether the leader has a body (counts for the nearest distance).
     pub leader_is_body: bool,
 }
@@ -38,23 +37,47 @@ fn central(link: &LinkParams, dx: f64, dy: f64, i: usize, j: usize) -> (f64, f64
     }
 }
 
-/// The interaction force on follower `i` (≥ 1) and its distance to the nearest other body.
-pub(crate) fn interaction_force(p: &PairInputs<'_>, i: usize) -> ([f64; 2], f64) {
+/// The interaction force on follower `i` (≥ 1): the vehicle links it keeps (`broken(j)`
+/// drops the link to j, thesis 3.3.2) and its leader link `leader` toward `target` (the
+/// leader, or the CAP while tracking). Also returns the distance to the nearest other body
+/// and the number of links dropped.
+#[inline]
+pub(crate) fn interaction_force(
+    p: &PairInputs<'_>,
+    i: usize,
+    target: [f64; 2],
+    leader: &LinkParams,
+    mut broken: impl FnMut(usize) -> Link,
+) -> ([f64; 2], f64, u32) {
     let (xi, yi) = (p.xs[i], p.ys[i]);
     let (mut fx, mut fy) = (0.0, 0.0);
     let mut nearest = f64::INFINITY;
+    let mut dropped = 0;
     let n = p.xs.len();
     for j in (1..i).chain(i + 1..n) {
         let (gx, gy, r) = central(&p.vehicle, p.xs[j] - xi, p.ys[j] - yi, i, j);
-        fx += gx;
-        fy += gy;
         nearest = nearest.min(r);
+        match broken(j) {
+            Link::Kept => {
+                fx += gx;
+                fy += gy;
+            }
+            Link::Dropped => dropped += 1,
+            Link::RepulsiveOnly => {
+                dropped += 1;
+                // The pair force is along q̂_ij; keep it only where it pushes i away from j.
+                if gx * (p.xs[j] - xi) + gy * (p.ys[j] - yi) < 0.0 {
+                    fx += gx;
+                    fy += gy;
+                }
+            }
+        }
     }
-    let (gx, gy, r) = central(&p.leader, p.xs[0] - xi, p.ys[0] - yi, i, 0);
     if p.leader_is_body {
-        nearest = nearest.min(r);
+        nearest = nearest.min((p.xs[0] - xi).hypot(p.ys[0] - yi));
     }
-    ([fx + gx, fy + gy], nearest)
+    let (gx, gy, _) = central(leader, target[0] - xi, target[1] - yi, i, 0);
+    ([fx + gx, fy + gy], nearest, dropped)
 }
 
 #[cfg(test)]
@@ -76,10 +99,10 @@ mod tests {
             ys[7] = ys[3];
             let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump: Some(Bump { a: 9.0, b: 12.0 }) };
             let zero = LinkParams { xi: 0.0, ..link };
-            let p = PairInputs { xs: &xs, ys: &ys, vehicle: link, leader: zero, leader_is_body: false };
+            let p = PairInputs { xs: &xs, ys: &ys, vehicle: link, leader_is_body: false };
             let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
             for i in 1..n {
-                let ([fx, fy], _) = interaction_force(&p, i);
+                let ([fx, fy], _, _) = interaction_force(&p, i, [xs[0], ys[0]], &zero, |_| Link::Kept);
                 assert!(fx.is_finite() && fy.is_finite());
                 sx += fx;
                 sy += fy;

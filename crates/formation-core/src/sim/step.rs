@@ -7,7 +7,9 @@ use rayon::prelude::*;
 
 use super::Simulation;
 use super::pairs::{PairInputs, interaction_force};
-use crate::scenario::RobotKind;
+use crate::potential::LinkParams;
+use crate::scenario::{RobotKind, TrackingMode};
+use crate::tracking::{self, Probe};
 use crate::vehicle::{self, DiffState};
 
 /// Scales `v` down to length `max` when it is longer (`max = 0`: no limit).
@@ -74,23 +76,43 @@ impl Simulation {
                 });
         }
 
-        // 2. The control law of every follower, at its HP.
+        // 2. The control law of every follower, at its HP, with the leader link toward the
+        //    leader or, while tracking, toward the current attraction point (3.3).
+        let track = self.scenario.tracking;
+        if track.mode != TrackingMode::Off {
+            self.track_log.push([self.pair_x[0], self.pair_y[0]]);
+        }
         {
             let hv = &self.hp_velocity;
             let xs: &[f64] = &self.pair_x;
             let ys: &[f64] = &self.pair_y;
-            let inputs =
-                PairInputs { xs, ys, vehicle: p.vehicle, leader: p.leader_link, leader_is_body: self.leader_is_body };
+            let inputs = PairInputs { xs, ys, vehicle: p.vehicle, leader_is_body: self.leader_is_body };
             let (repulsion, bodies, heading) = (&self.repulsion, &self.bodies, &self.state.heading);
+            let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);
+            let head = [xs[0], ys[0]];
+            let tracking_link = LinkParams { d0: 0.0, xi: p.leader_link.xi * track.gain, ..p.leader_link };
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
                 .zip(self.random_rngs[1..].par_iter_mut())
+                .zip(self.caps[1..].par_iter_mut())
+                .zip(self.dropped[1..].par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_TASK)
-                .for_each(|(k, ((f, near), rng))| {
+                .for_each(|(k, ((((f, near), rng), cap), dropped))| {
                     let i = k + 1;
-                    let (fi, nn) = interaction_force(&inputs, i);
+                    let (fi, nn, lost) = if track.mode == TrackingMode::Off {
+                        interaction_force(&inputs, i, head, &p.leader_link, |_| tracking::Link::Kept)
+                    } else {
+                        let probe =
+                            Probe { q: [xs[i], ys[i]], f_rep: repulsion[i], radius: bodies[i].radius, grid, field };
+                        let (target, on_log) = tracking::attraction_point(&track, log, head, &probe, cap);
+                        let link = if on_log { &tracking_link } else { &p.leader_link };
+                        interaction_force(&inputs, i, target, link, |j| {
+                            tracking::link_state(&track, &probe, [xs[j], ys[j]], bodies[j].radius)
+                        })
+                    };
+                    *dropped = lost;
                     let lat = vehicle::lateral_damping(&bodies[i], heading[i], hv[i]);
                     let mut u = [
                         fi[0] + repulsion[i][0] - p.kappa * hv[i][0] + lat[0],

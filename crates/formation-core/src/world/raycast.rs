@@ -21,11 +21,24 @@ pub enum Caster {
 /// Distance along the unit direction `dir` from `origin` to the first occupied cell or the
 /// grid's edge, if it is at most `max` metres; 0 when `origin` is itself inside one.
 pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64) -> Option<f64> {
-    let h = grid.resolution();
-    let o = grid.origin();
-    let (px, py) = (origin[0] - o[0], origin[1] - o[1]);
+    traverse(grid.resolution(), grid.origin(), origin, dir, max, |cx, cy| grid.is_occupied(cx, cy))
+}
+
+/// Amanatides–Woo traversal of the cells of spacing `h` (grid corner at `grid_origin`)
+/// that the ray from `origin` along unit `dir` crosses, up to `max` metres: returns the
+/// distance at which the first cell with `stop(cx, cy)` is entered (0 for the start cell).
+#[inline]
+pub fn traverse(
+    h: f64,
+    grid_origin: [f64; 2],
+    origin: [f64; 2],
+    dir: [f64; 2],
+    max: f64,
+    mut stop: impl FnMut(i64, i64) -> bool,
+) -> Option<f64> {
+    let (px, py) = (origin[0] - grid_origin[0], origin[1] - grid_origin[1]);
     let (mut cx, mut cy) = ((px / h).floor() as i64, (py / h).floor() as i64);
-    if grid.is_occupied(cx, cy) {
+    if stop(cx, cy) {
         return Some(0.0);
     }
     let step_x: i64 = if dir[0] > 0.0 { 1 } else { -1 };
@@ -54,7 +67,7 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
         if t > max {
             return None;
         }
-        if grid.is_occupied(cx, cy) {
+        if stop(cx, cy) {
             return Some(t.max(0.0));
         }
     }
