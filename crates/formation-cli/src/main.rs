@@ -8,6 +8,7 @@ mod render;
 mod run;
 #[cfg(feature = "serve")]
 mod serve;
+mod sweep;
 mod validate;
 
 use std::path::PathBuf;
@@ -32,6 +33,8 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// Redraw figures (PNG, GIF) from a recording made by `run --record`.
     Render(render::RenderArgs),
+    /// Run the Cartesian product of `--set KEY=V1,V2,...` values × seeds, one CSV row a run.
+    Sweep(sweep::SweepArgs),
     /// Run a scenario live: Foxglove WebSocket on --port, the bundled page on --http-port.
     #[cfg(feature = "serve")]
     Serve(serve::ServeArgs),
@@ -110,6 +113,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(&args),
         Command::Validate(args) => validate::validate(&args),
         Command::Render(args) => render::render(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
         #[cfg(feature = "serve")]
         Command::Serve(args) => serve::serve(&args),
     };
