@@ -67,8 +67,8 @@ fn main() -> ExitCode {
         rayon::current_num_threads()
     );
     println!(
-        "{:>9} {:>10} {:>9} {:>10} {:>11} {:>10} {:>6}",
-        "step", "rss_kib", "steps/s", "loops", "min_clr_m", "collisions", "finite"
+        "{:>9} {:>10} {:>9} {:>6} {:>14} {:>10} {:>10} {:>6}",
+        "step", "rss_kib", "steps/s", "loops", "leader_m", "min_clr_m", "collisions", "finite"
     );
     let mut samples = Vec::new();
     let mut ok = true;

@@ -10,4 +10,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(uname -sr), $(rustc --version)"
 cargo build --release -p formation-core --example soak --quiet
-exec target/release/examples/soak "${1:-1000000}" "${2:-100000}"
+exec "${CARGO_TARGET_DIR:-target}/release/examples/soak" "${1:-1000000}" "${2:-100000}"

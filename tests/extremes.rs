@@ -232,6 +232,52 @@ fn empty_and_unreadable_images_are_format_errors() {
         let e = build(&path, "").unwrap_err();
         let shown = e.to_string();
         assert!(matches!(e, Error::World(WorldError::Format { .. })), "{name}: {e:?}");
-        assert!(shown.contains(name) && shown.contains("not a readable image") && !shown.contains('\n'), "{shown}");
+        let why = if name.starts_with("zero") { "the image is empty" } else { "not a readable image" };
+        assert!(shown.contains(name) && shown.contains(why) && !shown.contains('\n'), "{shown}");
     }
+}
+
+/// The scenario rows of the catalogue in `tests/README.md` that no other test covers: each
+/// is one line naming the file and the key (or line), through the library as the CLI sees it.
+#[test]
+fn bad_scenario_inputs_name_file_and_key() {
+    let blank = write_map("blank", 100, 100, |_, _| WHITE);
+    let map = format!("[world]\nmap = {:?}\n", blank.display().to_string());
+    let team = "[team]\nleader = [5.0, 5.0]\n";
+    for (text, needles) in [
+        ("[world]\nresolution = 0.1\n".to_string(), &["bad.toml", "map"][..]),
+        (format!("{map}[sim]\nsteps = \"many\"\n"), &["bad.toml:4", "expected u64"]),
+        (format!("{map}[links.vehicle]\npotential = \"gauss\"\n"), &["bad.toml:4", "unknown variant `gauss`"]),
+        (format!("{map}resolution = 0.0\n"), &["world.resolution", "must be > 0"]),
+        (format!("{map}[leader]\nplan = true\n"), &["leader.plan", "[goal]"]),
+        (format!("{map}[sim]\nstop_when_arrived = true\n"), &["sim.stop_when_arrived", "[goal]"]),
+        (format!("{map}[goal]\ncenter = [1.0, 1.0]\nradius = 0.0\n"), &["goal.radius"]),
+        (format!("{map}[tracking]\nxi_max = 2.0\n"), &["tracking.xi_max", "[-1, 1]"]),
+        (format!("{map}[robots.groups.purple]\nradius = 0.2\n"), &["robots.groups.purple", "unknown colour"]),
+        (format!("{map}[[robots.overrides]]\nradius = 0.2\n"), &["robots.overrides[0].robot", "required"]),
+        (format!("{map}{team}followers = -3\n"), &["bad.toml:5", "Followers"]),
+        (format!("{map}{team}followers = 3\nspacing = 0.0\n"), &["team.spacing", "must be > 0"]),
+        (format!("{map}{team}followers = [[1.0, inf]]\n"), &["team.followers[0][1]", "finite"]),
+    ] {
+        let e = Scenario::from_toml(&text, "bad.toml", Path::new("/"), &[]).unwrap_err().to_string();
+        for n in needles {
+            assert!(e.contains(n) && !e.contains('\n'), "{text:?}: {e:?} lacks {n:?}");
+        }
+    }
+    // Map files: an unknown extension, a PGM given as a bitmap.
+    let dir = std::env::temp_dir().join(format!("formation-extremes-ext-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["map.jpg", "map.pgm", "map"] {
+        let path = dir.join(name);
+        std::fs::write(&path, b"P5\n1 1\n255\n\xff").unwrap();
+        let e = build(&path, "").unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains("unknown map format"), "{e}");
+    }
+    // A scenario file that is not UTF-8, and one that does not exist.
+    let path = dir.join("latin1.toml");
+    std::fs::write(&path, b"[world]\nmap = \"a.png\"\n# \xe9\n").unwrap();
+    let e = Scenario::from_file(&path, &[]).unwrap_err().to_string();
+    assert!(e.contains("latin1.toml") && e.contains("UTF-8"), "{e}");
+    let e = Scenario::from_file(&dir.join("nothere.toml"), &[]).unwrap_err().to_string();
+    assert!(e.contains("nothere.toml"), "{e}");
 }

@@ -69,6 +69,8 @@ fn kind_name(k: PotentialKind) -> &'static str {
         PotentialKind::Quadratic => "quadratic",
         PotentialKind::Conic => "conic",
         PotentialKind::CubicLog => "cubic-log",
+        // The navigation function is a leader link of its own (sphere worlds): not drawn here.
+        other => panic!("{other:?} is not generated"),
     }
 }
 
