@@ -11,6 +11,8 @@ A Rust engine (``formation._formation``) under a small Python package::
 Errors: ``FormationError`` is the root; ``ScenarioError`` and ``WorldError`` are also
 ``ValueError``; a missing scenario or map file raises ``FileNotFoundError``.
 ``formation.plot.plot(sim)`` draws a simulation with matplotlib (optional).
+``formation.sweep(path, grid={"sim.kappa": [1.5, 2.0]}, seeds=2)`` runs a parameter sweep
+(the CLI's ``sweep``), here, on a process pool or on a dask cluster.
 """
 
 from formation._formation import (
@@ -21,6 +23,7 @@ from formation._formation import (
     __version__,
 )
 from formation import plot
+from formation.sweep import sweep
 
 __all__ = [
     "FormationError",
@@ -29,4 +32,5 @@ __all__ = [
     "WorldError",
     "__version__",
     "plot",
+    "sweep",
 ]
