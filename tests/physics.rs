@@ -250,3 +250,42 @@ fn mixed_teams_run_together() {
     assert_eq!(m.collisions, 0);
     assert!(s.positions().iter().all(|p| p[0] > 31.0), "the team did not follow: {:?}", s.positions());
 }
+
+/// Appendix A / 6.1: followers descending the navigation function gather around a static
+/// leader in a sphere world from starts behind its discs, without touching one.
+#[test]
+fn navigation_leader_link_brings_followers_home() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/navfn/three_discs.toml");
+    let mut s = formation_core::load(&path, &[]).unwrap();
+    s.run(6000);
+    let m = s.metrics();
+    assert_eq!((m.arrived_fraction, m.obstacle_contacts, m.collisions), (Some(1.0), 0, 0), "{m:?}");
+    // The grid the sonar sees holds the discs: the cell at a disc's centre is occupied.
+    let g = &s.world().grid;
+    let (cx, cy) = g.cell_of([5.0, -3.0]);
+    assert!(g.is_occupied(cx, cy) && !g.is_occupied(g.cell_of([2.0, 2.0]).0, g.cell_of([2.0, 2.0]).1));
+}
+
+/// Sphere worlds that break Appendix A's conditions are errors naming the discs.
+#[test]
+fn invalid_sphere_worlds_name_the_discs() {
+    let base = "[world]\nboundary = { center = [0.0, 0.0], radius = 10.0 }\n[team]\nleader = [0.0, 0.0]\nfollowers = [[1.0, 1.0]]\n";
+    for (extra, needle) in [
+        (
+            "[[obstacles.disc]]\ncenter = [5.0, 0.0]\nradius = 2.0\n[[obstacles.disc]]\ncenter = [6.0, 1.0]\nradius = 2.0\n",
+            "obstacles.disc[1]",
+        ),
+        ("[[obstacles.disc]]\ncenter = [9.5, 0.0]\nradius = 2.0\n", "obstacles.disc[0]"),
+        ("[[obstacles.disc]]\ncenter = [5.0, 0.0]\nradius = -2.0\n", "obstacles.disc[0].radius"),
+        ("[links.vehicle]\npotential = \"navigation\"\n", "links.vehicle.potential"),
+        ("[links.leader]\npotential = \"navigation\"\nk = 0.5\n", "links.leader.k"),
+    ] {
+        let text = format!("{base}{extra}");
+        let err = Scenario::from_toml(&text, "s.toml", Path::new("/"), &[])
+            .map_err(formation_core::Error::from)
+            .and_then(|s| Simulation::new(&s).map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(needle), "{needle}: {err}");
+    }
+}

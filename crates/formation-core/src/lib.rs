@@ -9,6 +9,7 @@
 pub mod error;
 pub mod leader;
 pub mod metrics;
+pub mod navigation;
 pub mod potential;
 pub mod record;
 pub mod render;

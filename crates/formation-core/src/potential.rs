@@ -19,6 +19,9 @@ pub enum PotentialKind {
     /// V_I3, Leonard & Fiorelli: `f = ξ (q² − d0³ / q)` (2.19, 2.20).
     #[default]
     CubicLog,
+    /// The leader link descends a Rimon–Koditschek navigation function toward the leader
+    /// (Appendix A, 6.1); sphere worlds only, and no central force.
+    Navigation,
 }
 
 /// The sin² bump β(r; a, b) of eq. 2.15: 1 up to `a`, 0 beyond `b`, C¹ in between.
@@ -101,6 +104,7 @@ impl LinkParams {
                         let r = r.max(1e-9);
                         xi * (r * r * r / 3.0 - d03 * r.ln() - d03 / 3.0 + d03 * d0.ln())
                     }
+                    PotentialKind::Navigation => 0.0,
                 }
             }
             Some(b) if r >= b.b => 0.0,
@@ -129,6 +133,7 @@ pub(crate) fn raw_magnitude(kind: PotentialKind, xi: f64, d0: f64, r: f64) -> f6
             let r = r.max(1e-9);
             xi * (r * r - d0 * d0 * d0 / r)
         }
+        PotentialKind::Navigation => 0.0,
     }
 }
 

@@ -69,14 +69,29 @@ pub struct Scenario {
 #[serde(deny_unknown_fields)]
 pub struct WorldConfig {
     /// The map, relative to the scenario file: a palette bitmap (`.png`, `.bmp`, `.ppm`), a
-    /// ROS map_server YAML, or a Moving AI `.map`.
-    pub map: PathBuf,
+    /// ROS map_server YAML, or a Moving AI `.map`. Absent for a sphere world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<PathBuf>,
+    /// A sphere world's boundary disc (Appendix A), in place of `map`; its obstacles are the
+    /// `[[obstacles.disc]]` tables, and `resolution` is the grid the sonar sees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<DiscConfig>,
     /// Metres per pixel of a bitmap.
     #[serde(default = "defaults::resolution")]
     pub resolution: f64,
     /// What unknown cells of ROS and Moving AI maps become.
     #[serde(default)]
     pub unknown: UnknownPolicy,
+}
+
+/// A disc: a sphere world's boundary or one of its obstacles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscConfig {
+    /// Centre (m).
+    pub center: [f64; 2],
+    /// Radius (m).
+    pub radius: f64,
 }
 
 /// `[world] unknown`.
@@ -282,11 +297,14 @@ pub struct LinkConfig {
     /// Optional sin² bump (2.15), `a < b ≤ d1`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bump: Option<Bump>,
+    /// Navigation-function exponent k ≥ 1 (A.4), `potential = "navigation"` only (default 2).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k: Option<f64>,
 }
 
 impl Default for LinkConfig {
     fn default() -> Self {
-        Self { potential: PotentialKind::CubicLog, xi: 0.05, d0: 6.0, d1: 100.0, bump: None }
+        Self { potential: PotentialKind::CubicLog, xi: 0.05, d0: 6.0, d1: 100.0, bump: None, k: None }
     }
 }
 
@@ -329,7 +347,7 @@ impl Default for SonarConfig {
 }
 
 /// `[obstacles]`: repulsion parameters (Table 4.9).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObstaclesConfig {
     /// Followers' η.
@@ -340,11 +358,14 @@ pub struct ObstaclesConfig {
     pub leader_eta: f64,
     /// Leader's d_l (m).
     pub leader_dl: f64,
+    /// Disc obstacles of a sphere world (`[[obstacles.disc]]`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub disc: Vec<DiscConfig>,
 }
 
 impl Default for ObstaclesConfig {
     fn default() -> Self {
-        Self { eta: 40.0, dl: 2.0, leader_eta: 100.0, leader_dl: 4.0 }
+        Self { eta: 40.0, dl: 2.0, leader_eta: 100.0, leader_dl: 4.0, disc: Vec::new() }
     }
 }
 

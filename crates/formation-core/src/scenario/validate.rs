@@ -3,6 +3,7 @@
 
 use super::{LinkConfig, RobotOverride, Scenario};
 use crate::error::ScenarioError;
+use crate::potential::PotentialKind;
 
 /// Colours a `[robots.groups.*]` table may name: the leader's, the followers', the groups'.
 const GROUP_NAMES: [&str; 7] = ["red", "green", "blue", "yellow", "cyan", "magenta", "orange"];
@@ -82,6 +83,40 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let c = Checker { file: &self.source };
         c.positive("world.resolution", self.world.resolution)?;
+        match (&self.world.map, &self.world.boundary) {
+            (Some(_), Some(_)) => {
+                return Err(c.fail("world.boundary", "give either a map or a sphere world's boundary, not both"));
+            }
+            (None, None) => return Err(c.fail("world.map", "is required (or `boundary` for a sphere world)")),
+            (None, Some(b)) => {
+                c.point("world.boundary.center", b.center)?;
+                c.positive("world.boundary.radius", b.radius)?;
+            }
+            (Some(_), None) => {}
+        }
+        for (i, d) in self.obstacles.disc.iter().enumerate() {
+            if self.world.boundary.is_none() {
+                return Err(
+                    c.fail(&format!("obstacles.disc[{i}]"), "disc obstacles need a sphere world ([world] boundary)")
+                );
+            }
+            c.point(&format!("obstacles.disc[{i}].center"), d.center)?;
+            c.positive(&format!("obstacles.disc[{i}].radius"), d.radius)?;
+        }
+        if self.links.vehicle.potential == PotentialKind::Navigation {
+            return Err(c.fail("links.vehicle.potential", "\"navigation\" is a leader link only"));
+        }
+        if self.links.leader.potential == PotentialKind::Navigation && self.world.boundary.is_none() {
+            return Err(c.fail("links.leader.potential", "\"navigation\" needs a sphere world ([world] boundary)"));
+        }
+        for (key, l) in [("links.leader.k", &self.links.leader), ("links.vehicle.k", &self.links.vehicle)] {
+            if let Some(k) = l.k {
+                c.finite(key, k)?;
+                if k < 1.0 {
+                    return Err(c.fail(key, format!("must be >= 1 (got {k})")));
+                }
+            }
+        }
         let r = &self.robots;
         let base = RobotOverride {
             robot: None,

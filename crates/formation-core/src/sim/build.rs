@@ -1,5 +1,6 @@
 //! Building a simulation from a scenario: the world, the team, the parameters.
 
+use std::path::Path;
 use std::sync::Arc;
 
 use rand_pcg::Pcg64;
@@ -8,6 +9,8 @@ use super::measure::Tracker;
 use super::{Simulation, State, StepParams};
 use crate::error::{Error, ScenarioError, WorldError};
 use crate::leader::LeaderDriver;
+use crate::navigation::{Disc, NavigationFunction, SphereWorld};
+use crate::potential::PotentialKind;
 use crate::scenario::{Followers, LeaderKind, RobotSpec, Scenario, UnknownPolicy};
 use crate::sonar::{Repulsion, SonarParams};
 use crate::tracking::TrackLog;
@@ -31,7 +34,7 @@ impl Simulation {
 
     /// Builds the simulation on an already loaded world (sweeps share one).
     pub fn with_world(scenario: &Scenario, world: Arc<World>) -> Result<Self, Error> {
-        let map_path = scenario.base_dir.join(&scenario.world.map);
+        let map_path = scenario.base_dir.join(scenario.world.map.as_deref().unwrap_or(Path::new("(sphere world)")));
         let fail = |key: &str, message: String| -> Error {
             ScenarioError::Invalid { file: scenario.source.clone(), key: key.into(), message }.into()
         };
@@ -141,6 +144,7 @@ impl Simulation {
             pair_x: state.x.clone(),
             pair_y: state.y.clone(),
             track_log: TrackLog::new(scenario.tracking.log_len, scenario.tracking.log_spacing),
+            navigation: navigation(scenario, &world)?,
             caps: vec![None; n],
             dropped: vec![0; n],
             initial: state.clone(),
@@ -184,6 +188,17 @@ impl Simulation {
     }
 }
 
+/// The navigation function of a `potential = "navigation"` leader link, on the world's discs.
+fn navigation(scenario: &Scenario, world: &World) -> Result<Option<Arc<NavigationFunction>>, Error> {
+    let link = &scenario.links.leader;
+    match (link.potential, &world.sphere) {
+        (PotentialKind::Navigation, Some(sphere)) => {
+            Ok(Some(Arc::new(NavigationFunction::new(sphere.clone(), link.k.unwrap_or(2.0))?)))
+        }
+        _ => Ok(None),
+    }
+}
+
 /// Margin (m) beyond the leader's radius that a planned path keeps from obstacles.
 pub const PLAN_MARGIN: f64 = 0.25;
 
@@ -206,8 +221,17 @@ fn leader_path(scenario: &Scenario, world: &World, start: [f64; 2]) -> Result<Ve
 
 /// Loads the world a scenario names.
 pub fn load_world(scenario: &Scenario) -> Result<World, WorldError> {
-    let path = scenario.base_dir.join(&scenario.world.map);
-    World::load(&path, scenario.world.resolution, scenario.world.unknown == UnknownPolicy::Obstacle)
+    let w = &scenario.world;
+    match (&w.map, w.boundary) {
+        (Some(map), _) => World::load(&scenario.base_dir.join(map), w.resolution, w.unknown == UnknownPolicy::Obstacle),
+        (None, Some(b)) => {
+            let disc = |d: &crate::scenario::DiscConfig| Disc { center: d.center, radius: d.radius };
+            let sphere = SphereWorld::new(disc(&b), scenario.obstacles.disc.iter().map(disc).collect())?;
+            Ok(World::sphere(sphere, w.resolution))
+        }
+        // Validation guarantees one of the two.
+        (None, None) => Err(WorldError::Geometry("[world] needs `map` or `boundary`".into())),
+    }
 }
 
 /// One independent PCG stream per robot: robot i's draws do not depend on any other

@@ -15,6 +15,7 @@ use rand_pcg::Pcg64;
 
 use crate::leader::LeaderDriver;
 use crate::metrics::Metrics;
+use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
 use crate::scenario::Scenario;
 use crate::sonar::{Repulsion, SonarParams};
@@ -85,6 +86,7 @@ pub struct Simulation {
     pair_x: Vec<f64>,
     pair_y: Vec<f64>,
     track_log: TrackLog,
+    navigation: Option<Arc<NavigationFunction>>,
     caps: Vec<Cap>,
     dropped: Vec<u32>,
     repulsion: Vec<[f64; 2]>,

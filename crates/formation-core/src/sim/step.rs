@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use super::Simulation;
 use super::pairs::{PairInputs, interaction_force};
+use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
 use crate::scenario::{RobotKind, TrackingMode};
 use crate::tracking::{self, Probe};
@@ -91,6 +92,7 @@ impl Simulation {
             let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);
             let head = [xs[0], ys[0]];
             let tracking_link = LinkParams { d0: 0.0, xi: p.leader_link.xi * track.gain, ..p.leader_link };
+            let nav = self.navigation.as_deref();
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
@@ -101,17 +103,24 @@ impl Simulation {
                 .with_min_len(MIN_TASK)
                 .for_each(|(k, ((((f, near), rng), cap), dropped))| {
                     let i = k + 1;
-                    let (fi, nn, lost) = if track.mode == TrackingMode::Off {
-                        interaction_force(&inputs, i, head, &p.leader_link, |_| tracking::Link::Kept)
+                    let (mut fi, nn, lost, target) = if track.mode == TrackingMode::Off {
+                        let (f, nn, lost) =
+                            interaction_force(&inputs, i, head, &p.leader_link, |_| tracking::Link::Kept);
+                        (f, nn, lost, head)
                     } else {
                         let probe =
                             Probe { q: [xs[i], ys[i]], f_rep: repulsion[i], radius: bodies[i].radius, grid, field };
                         let (target, on_log) = tracking::attraction_point(&track, log, head, &probe, cap);
                         let link = if on_log { &tracking_link } else { &p.leader_link };
-                        interaction_force(&inputs, i, target, link, |j| {
+                        let (f, nn, lost) = interaction_force(&inputs, i, target, link, |j| {
                             tracking::link_state(&track, &probe, [xs[j], ys[j]], bodies[j].radius)
-                        })
+                        });
+                        (f, nn, lost, target)
                     };
+                    if let Some(nf) = nav {
+                        let g = navigation_pull(nf, &p.leader_link, [xs[i], ys[i]], target);
+                        fi = [fi[0] + g[0], fi[1] + g[1]];
+                    }
                     *dropped = lost;
                     let lat = vehicle::lateral_damping(&bodies[i], heading[i], hv[i]);
                     let mut u = [
@@ -169,7 +178,29 @@ impl Simulation {
         self.time = self.steps as f64 * p.dt;
         self.tracker.add_wall_time(start.elapsed().as_secs_f64());
     }
+}
 
+/// The navigation leader link (6.1): a pull of magnitude ξ along −∇φ toward `target`,
+/// ramped to zero as the robot comes within d0 of it (`ξ min(1, (r − d0)/d0)`), so that
+/// followers gather around the leader instead of on it. The direction is the normalised
+/// gradient: φ is free of local minima, and its magnitude spans hundreds of orders between
+/// the flat and the steep regions (Appendix A).
+#[inline]
+fn navigation_pull(nf: &NavigationFunction, link: &LinkParams, q: [f64; 2], target: [f64; 2]) -> [f64; 2] {
+    let r = (target[0] - q[0]).hypot(target[1] - q[1]);
+    let ramp = ((r - link.d0) / link.d0).clamp(0.0, 1.0);
+    if ramp == 0.0 {
+        return [0.0, 0.0];
+    }
+    let g = nf.gradient(q, target);
+    let n = g[0].hypot(g[1]);
+    if !(n > 0.0 && n.is_finite()) {
+        return [0.0, 0.0];
+    }
+    [-link.xi * ramp * g[0] / n, -link.xi * ramp * g[1] / n]
+}
+
+impl Simulation {
     /// HP positions and velocities of the state at t (2.23, 2.24); also the columns the
     /// pair pass reads.
     fn update_holonomic_points(&mut self) {

@@ -28,6 +28,8 @@ pub struct World {
     pub shapes: ObstacleShapes,
     /// Robots placed by coloured pixels (bitmaps only), row-major from the top-left.
     pub spawns: Vec<Spawn>,
+    /// The discs of a sphere world, for navigation functions.
+    pub sphere: Option<crate::navigation::SphereWorld>,
 }
 
 impl World {
@@ -54,10 +56,32 @@ impl World {
         Ok(Self::from_grid(OccupancyGrid::from_raw(raw, unknown_is_obstacle), spawns))
     }
 
+    /// A sphere world (Appendix A) rasterised at `resolution` m per cell: a grid over the
+    /// boundary disc's bounding square whose cells are occupied when their centre lies
+    /// outside the boundary or inside an obstacle disc, so that the sonar sees the discs.
+    pub fn sphere(sphere: crate::navigation::SphereWorld, resolution: f64) -> Self {
+        let b = sphere.boundary;
+        let origin = [b.center[0] - b.radius, b.center[1] - b.radius];
+        let n = ((2.0 * b.radius / resolution).ceil() as usize).max(1);
+        let mut cells = Vec::with_capacity(n * n);
+        for cy in 0..n {
+            for cx in 0..n {
+                let p = [origin[0] + (cx as f64 + 0.5) * resolution, origin[1] + (cy as f64 + 0.5) * resolution];
+                let inside = |d: &crate::navigation::Disc| (p[0] - d.center[0]).hypot(p[1] - d.center[1]) < d.radius;
+                let blocked = !inside(&b) || sphere.obstacles.iter().any(inside);
+                cells.push(if blocked { Cell::Occupied } else { Cell::Free });
+            }
+        }
+        let raw = RawGrid { width: n, height: n, resolution, origin, cells };
+        let mut world = Self::from_grid(OccupancyGrid::from_raw(raw, true), Vec::new());
+        world.sphere = Some(sphere);
+        world
+    }
+
     /// A world around an existing grid.
     pub fn from_grid(grid: OccupancyGrid, spawns: Vec<Spawn>) -> Self {
         let shapes = ObstacleShapes::new(&grid);
-        Self { grid, shapes, spawns }
+        Self { grid, shapes, spawns, sphere: None }
     }
 
     /// Exact distance (m) from `p` to the nearest obstacle or world edge (0 inside one).
