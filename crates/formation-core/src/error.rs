@@ -88,4 +88,7 @@ pub enum Error {
     /// A scenario could not be loaded.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// A command given to a running simulation (operator velocity, new path) is invalid.
+    #[error("{0}")]
+    Command(String),
 }

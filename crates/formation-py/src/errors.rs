@@ -109,5 +109,6 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
         }
         Error::Scenario(e) => raise(py, &SCENARIO_ERROR, e.to_string()),
         Error::World(e) => raise(py, &WORLD_ERROR, e.to_string()),
+        Error::Command(message) => PyValueError::new_err(message),
     }
 }

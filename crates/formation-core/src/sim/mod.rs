@@ -209,7 +209,7 @@ impl Simulation {
     /// A non-finite component is refused, and the command left unchanged.
     pub fn set_leader_velocity(&mut self, v: [f64; 2]) -> Result<(), crate::Error> {
         if !(v[0].is_finite() && v[1].is_finite()) {
-            return Err(crate::error::ScenarioError::Override(format!("leader velocity {v:?} is not finite")).into());
+            return Err(crate::Error::Command(format!("leader velocity {v:?} is not finite")));
         }
         self.driver.set_velocity(v);
         Ok(())
@@ -217,7 +217,7 @@ impl Simulation {
     /// Gives the leader a new waypoint path (m), ending any operator override.
     pub fn set_leader_path(&mut self, path: Vec<[f64; 2]>) -> Result<(), crate::Error> {
         if let Some(p) = path.iter().find(|p| !(p[0].is_finite() && p[1].is_finite())) {
-            return Err(crate::error::ScenarioError::Override(format!("leader path point {p:?} is not finite")).into());
+            return Err(crate::Error::Command(format!("leader path point {p:?} is not finite")));
         }
         self.driver.set_path(path);
         Ok(())
