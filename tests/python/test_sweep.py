@@ -7,6 +7,7 @@ import csv
 import importlib.util
 import multiprocessing
 import subprocess
+import sys
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ import pytest
 import formation
 from formation.sweep import METRIC_NAMES
 
-from conftest import TEST08
+from conftest import REPO, TEST08
 
 # The acceptance sweep of issue 8: 3 × 3 points × 2 seeds on Test 8, 300 steps a run.
 GRID: dict[str, list[Any]] = {"links.vehicle.xi": [0.02, 0.05, 0.2], "sim.kappa": [1.5, 2, 3], "sim.steps": [300]}
@@ -195,3 +196,19 @@ def test_scalars_are_one_value_and_frames_are_optional() -> None:
     df = formation.sweep(TEST08, grid={"sim.kappa": [1.5, 2.0]}, seeds=2, steps=5)
     assert list(df.columns) == ["sim.kappa", "seed", *METRIC_NAMES, "error"]
     assert len(df) == 4 and df["seed"].tolist() == [1, 2, 1, 2]
+
+
+@pytest.mark.parametrize("plain", [False, True])
+def test_study_example_writes_csv_and_heat_map(tmp_path: Path, plain: bool) -> None:
+    if not plain and importlib.util.find_spec("matplotlib") is None:
+        pytest.skip("matplotlib is not installed")
+    out = tmp_path / "study"
+    cmd = [sys.executable, str(REPO / "examples" / "sweep_study.py"), "--scenario", str(TEST08), "--out", str(out)]
+    cmd += ["--xi", "0.05", "0.2", "--kappa", "2", "3", "--seeds", "2", "--steps", "100"]
+    run = subprocess.run(cmd + (["--no-matplotlib"] if plain else []), capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    with out.with_suffix(".csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 8 and all(r["error"] == "" and r["steps"] == "100" for r in rows)
+    png = out.with_suffix(".png").read_bytes()
+    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 200
