@@ -1,0 +1,7 @@
+# Not upstream: written for this collection: upstream launches `map_server willow-full.pgm 0.1`.
+image: m.pgm
+resolution: 0.1
+origin: [0.0, 0.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
