@@ -13,6 +13,7 @@ Debian's `chromium` package (`apt-get install -y chromium`) and is skipped witho
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 import os
@@ -440,18 +441,63 @@ def chromium() -> str | None:
     return next((p for p in (shutil.which("chromium"), shutil.which("chromium-browser")) if p), None)
 
 
-def screenshot(server: Server, out: Path, size: str = "1000,560") -> Path:
+def screenshot(server: Server, out: Path, width: int = 1000, height: int = 560) -> Path:
+    """Opens the page in headless Chromium, waits (in real time) until it has drawn the
+    robots, and saves a screenshot, through the DevTools protocol (the same `websockets`
+    client). `--screenshot` alone would shoot before the WebSocket delivers anything."""
     exe = chromium()
     if exe is None:
         pytest.skip("no headless Chromium here (Debian: apt-get install -y chromium)")
-    profile = out.parent / "chromium-profile"
+    port = free_port()
     args = [
         exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--hide-scrollbars",
-        "--no-first-run", "--mute-audio", f"--user-data-dir={profile}", f"--window-size={size}",
-        "--virtual-time-budget=5000", f"--screenshot={out}", server.url("/"),
+        "--no-first-run", "--mute-audio", f"--user-data-dir={out.parent / 'chromium-profile'}",
+        f"--window-size={width},{height}", f"--remote-debugging-port={port}", server.url("/"),
     ]  # fmt: skip
-    r = subprocess.run(args, capture_output=True, text=True, timeout=120)
-    assert out.exists(), f"chromium wrote no screenshot (exit {r.returncode}): {r.stderr[-2000:]}"
+    browser = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        page = None
+        while page is None:
+            assert browser.poll() is None, f"chromium exited {browser.returncode}"
+            assert time.monotonic() < deadline, "chromium's DevTools did not come up"
+            try:
+                targets = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=2).read())
+                page = next((t for t in targets if t.get("type") == "page" and "webSocketDebuggerUrl" in t), None)
+            except OSError:
+                pass
+            if page is None:
+                time.sleep(0.2)
+        with ws_client.connect(page["webSocketDebuggerUrl"], max_size=None, open_timeout=10) as cdp:
+            calls = iter(range(1, 1_000_000))
+
+            def call(method: str, **params: object) -> dict:
+                k = next(calls)
+                cdp.send(json.dumps({"id": k, "method": method, "params": params}))
+                while True:
+                    reply = json.loads(cdp.recv(timeout=30))
+                    if reply.get("id") == k:
+                        assert "error" not in reply, reply
+                        return reply["result"]
+
+            # The window's viewport is smaller than --window-size in the new headless mode.
+            call("Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1, mobile=False)
+            drawn = "0"
+            while drawn in ("0", "", None):
+                assert time.monotonic() < deadline, "the page drew no robots within 60 s"
+                time.sleep(0.2)
+                js = "document.body.dataset.drawn || ''"
+                drawn = call("Runtime.evaluate", expression=js, returnByValue=True)["result"].get("value")
+            time.sleep(0.3)  # a few more frames
+            shot = call("Page.captureScreenshot", format="png")
+        out.write_bytes(base64.b64decode(shot["data"]))
+    finally:
+        browser.terminate()
+        try:
+            browser.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            browser.kill()
+            browser.wait()
     return out
 
 

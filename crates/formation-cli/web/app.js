@@ -131,6 +131,7 @@ function draw() {
     ctx.fillStyle = r.color; ctx.fill();
     ctx.lineWidth = 1; ctx.strokeStyle = "rgba(0,0,0,.55)"; ctx.stroke();
   }
+  document.body.dataset.drawn = String(state.robots.length); // robots on screen (tests read it)
 }
 window.addEventListener("resize", schedule);
 
