@@ -107,6 +107,9 @@ pub fn step_differential(body: &Body, s: &mut DiffState, c: [f64; 2], v_max: f64
             s.omega *= v_max / n;
         }
     }
+    // Finite whatever the time step: see `sim::step::SAFETY_LIMIT`.
+    s.v = s.v.clamp(-1e9, 1e9);
+    s.omega = s.omega.clamp(-1e9, 1e9);
     let lim = &body.limits;
     if lim.speed > 0.0 {
         s.v = s.v.clamp(-lim.speed, lim.speed);

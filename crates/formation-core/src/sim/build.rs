@@ -98,14 +98,44 @@ impl Simulation {
                 });
             }
         }
+        // Overlapping starts: r² against (r_i + r_j)², no root. The first pairs are named,
+        // the rest only counted (a team of N coincident robots has N(N − 1)/2 of them).
+        const NAMED_OVERLAPS: u64 = 20;
         let mut warnings = Vec::new();
+        let (kappa, dt) = (scenario.sim.kappa, scenario.sim.dt);
+        if kappa * dt >= 2.0 {
+            warnings.push(format!(
+                "sim.kappa * sim.dt = {} >= 2: the damping overshoots every step and the run is unstable (it stays finite, but means nothing)",
+                kappa * dt
+            ));
+        }
+        if let Some((k, o)) =
+            scenario.robots.overrides.iter().enumerate().find(|(_, o)| o.robot.is_some_and(|r| r + first >= team.len()))
+        {
+            return Err(fail(
+                &format!("robots.overrides[{k}].robot"),
+                format!("row {} is beyond the team's {} rows", o.robot.unwrap_or(0), team.len() - first),
+            ));
+        }
+        let mut overlaps = 0u64;
         for i in first..team.len() {
+            let (a, ra) = (team[i].0, specs[i].body.radius);
             for j in i + 1..team.len() {
-                let (a, b) = (team[i].0, team[j].0);
-                if (a[0] - b[0]).hypot(a[1] - b[1]) < specs[i].body.radius + specs[j].body.radius {
-                    warnings.push(format!("robots {i} and {j} start overlapping; they will separate"));
+                let (b, touch) = (team[j].0, ra + specs[j].body.radius);
+                let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+                if dx * dx + dy * dy < touch * touch {
+                    overlaps += 1;
+                    if overlaps <= NAMED_OVERLAPS {
+                        warnings.push(format!("robots {i} and {j} start overlapping; they will separate"));
+                    }
                 }
             }
+        }
+        if overlaps > NAMED_OVERLAPS {
+            warnings.push(format!(
+                "{} more pairs of robots start overlapping ({overlaps} in all); they will separate",
+                overlaps - NAMED_OVERLAPS
+            ));
         }
         let n = team.len();
         let scale = if scenario.links.scale_by_pairs && n > 1 { 1.0 / (n * (n - 1)) as f64 } else { 1.0 };

@@ -13,11 +13,16 @@ use crate::scenario::{RobotKind, TrackingMode};
 use crate::tracking::{self, Probe};
 use crate::vehicle::{self, DiffState};
 
-/// Scales `v` down to length `max` when it is longer (`max = 0`: no limit).
+/// A bound on every speed (m/s) and control force (N) even with saturation off: far beyond
+/// any physical robot, it only keeps an unstable run (κ·dt ≥ 2 without limits) finite.
+pub(crate) const SAFETY_LIMIT: f64 = 1e9;
+
+/// Scales `v` down to length `max` when it is longer (`max = 0`: only [`SAFETY_LIMIT`]).
 #[inline]
 pub(crate) fn saturate(v: [f64; 2], max: f64) -> [f64; 2] {
     let n = v[0].hypot(v[1]);
-    if max > 0.0 && n > max { [v[0] * max / n, v[1] * max / n] } else { v }
+    let max = if max > 0.0 { max } else { SAFETY_LIMIT };
+    if n > max { [v[0] * max / n, v[1] * max / n] } else { v }
 }
 
 /// Robots a rayon task takes at least: below this the split costs more than it saves.
