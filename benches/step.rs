@@ -1,6 +1,10 @@
 //! One simulation step at N = 256, 1024, 4096 holonomic (and 1024, 4096 differential) followers in a 60 m × 60 m world with
 //! obstacles and sonar on (every pair in range, d1 = 100 m as in the thesis).
 //!
+//! Group `threads`: the N = 4096 holonomic step on a rayon pool of 1 and of 2 threads, with
+//! sonar on (`sonar`) and off (`pairs`: no sensing, so the step is the pair pass plus O(N)
+//! bookkeeping, ~0.1 ms of it; the pair pass itself is `pub(crate)`).
+//!
 //! `cargo bench --bench step`; the world is generated, seeded, and the same every run.
 
 use std::hint::black_box;
@@ -21,7 +25,7 @@ fn world() -> PathBuf {
 }
 
 /// `n` followers on a lattice that avoids the pillars, and a leader crossing the world.
-fn simulation(map: &std::path::Path, n: usize, kind: &str) -> Simulation {
+fn simulation(map: &std::path::Path, n: usize, kind: &str, sonar: bool) -> Simulation {
     let mut sites = Vec::new();
     let pitch = (2800.0 / n as f64).sqrt().min(2.0);
     let mut y = 1.0;
@@ -40,9 +44,10 @@ fn simulation(map: &std::path::Path, n: usize, kind: &str) -> Simulation {
     assert_eq!(sites.len(), n, "the lattice does not fit {n} robots");
     let text = format!(
         "[world]\nmap = {:?}\n[robots]\nkind = \"{kind}\"\n[team]\nleader = [2.0, 2.0]\nfollowers = [{}]\n[leader]\npath = [[58.0, 58.0]]\n\
-         [links.vehicle]\nxi = 0.05\nd0 = 1.5\nd1 = 100.0\n[links.leader]\nxi = 0.05\nd0 = 6.0\n",
+         [links.vehicle]\nxi = 0.05\nd0 = 1.5\nd1 = 100.0\n[links.leader]\nxi = 0.05\nd0 = 6.0\n{}",
         map.display().to_string(),
-        sites.join(", ")
+        sites.join(", "),
+        if sonar { "" } else { "[sonar]\nbearings_deg = []\n" }
     );
     let scenario =
         Scenario::from_toml(&text, "bench.toml", std::path::Path::new("/"), &[]).expect("valid bench scenario");
@@ -55,7 +60,7 @@ fn step(c: &mut Criterion) {
     group.sample_size(20);
     for (kind, sizes) in [("holonomic", &[256, 1024, 4096][..]), ("differential", &[1024, 4096][..])] {
         for &n in sizes {
-            let sim = simulation(&map, n, kind);
+            let sim = simulation(&map, n, kind, true);
             group.throughput(Throughput::Elements(n as u64));
             // Every measured step starts from the same state (the clone is not timed).
             group.bench_with_input(BenchmarkId::new(kind, n), &n, |b, _| {
@@ -66,5 +71,23 @@ fn step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, step);
+fn threads(c: &mut Criterion) {
+    let map = world();
+    let mut group = c.benchmark_group("threads");
+    group.sample_size(20);
+    let n = 4096;
+    for (what, sonar) in [("sonar", true), ("pairs", false)] {
+        let sim = simulation(&map, n, "holonomic", sonar);
+        for t in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().expect("a rayon pool");
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_with_input(BenchmarkId::new(format!("{what}/{t}"), n), &n, |b, _| {
+                pool.install(|| b.iter_batched_ref(|| sim.clone(), |s| black_box(s).step(), BatchSize::LargeInput))
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, step, threads);
 criterion_main!(benches);

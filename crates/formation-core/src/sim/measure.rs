@@ -65,23 +65,37 @@ impl Tracker {
         let first = sim.first_body();
         let (lx, ly) = (s.x[0], s.y[0]);
         let nf = n - 1;
-        // Formation error over active links with their nominal d0.
+        // Formation error over active links with their nominal d0: r² against the cutoff²,
+        // a root only for a link in range. Rows in parallel, each whole on one thread, then
+        // summed in index order: the same bits on any number of threads.
+        use rayon::prelude::*;
         let (vl, ll) = (sim.params.vehicle, sim.params.leader_link);
-        let (mut err, mut links) = (0.0, 0u64);
-        for i in 1..n {
-            let r = (s.x[i] - lx).hypot(s.y[i] - ly);
-            if r <= ll.cutoff() {
-                err += (r - ll.d0).abs();
-                links += 1;
-            }
-            for j in i + 1..n {
-                let r = (s.x[i] - s.x[j]).hypot(s.y[i] - s.y[j]);
-                if r <= vl.cutoff() {
-                    err += (r - vl.d0).abs();
+        let (vc2, lc2) = (vl.cutoff() * vl.cutoff(), ll.cutoff() * ll.cutoff());
+        let (xs, ys) = (&s.x, &s.y);
+        let rows: Vec<(f64, u64)> = (1..n)
+            .into_par_iter()
+            .with_min_len(16)
+            .map(|i| {
+                let (xi, yi) = (xs[i], ys[i]);
+                let (mut err, mut links) = (0.0, 0u64);
+                let (dx, dy) = (xi - lx, yi - ly);
+                let r2 = dx * dx + dy * dy;
+                if r2 <= lc2 {
+                    err += (r2.sqrt() - ll.d0).abs();
                     links += 1;
                 }
-            }
-        }
+                for (&xj, &yj) in xs[i + 1..].iter().zip(&ys[i + 1..]) {
+                    let (dx, dy) = (xi - xj, yi - yj);
+                    let r2 = dx * dx + dy * dy;
+                    if r2 <= vc2 {
+                        err += (r2.sqrt() - vl.d0).abs();
+                        links += 1;
+                    }
+                }
+                (err, links)
+            })
+            .collect();
+        let (err, links) = rows.iter().fold((0.0, 0u64), |(e, l), &(re, rl)| (e + re, l + rl));
         let goal = sim.scenario.goal;
         let arrived = goal
             .filter(|_| nf > 0)
