@@ -201,8 +201,10 @@ fn build(run: &Run) -> Option<Simulation> {
         }
     }
     let kind = |d: bool| if d { "differential" } else { "holonomic" };
+    // Rows past the team are a scenario error; keep the override on an existing robot.
     let odd = run
         .odd_one
+        .filter(|&row| row < team.len())
         .map(|row| format!("[[robots.overrides]]\nrobot = {row}\nkind = \"{}\"\n", kind(!run.differential)))
         .unwrap_or_default();
     let random = run.random.map(|r| format!("[random]\nmin = {:?}\nmax = {r:?}\n", -r)).unwrap_or_default();

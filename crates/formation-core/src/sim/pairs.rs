@@ -227,8 +227,6 @@ fn row<P: Profile, const BUMP: bool>(
 /// can have them and the dynamics separate them) takes the scalar path whole, so the
 /// antisymmetric rule `q̂_ij = (sign(i − j), 0)` and the cubic-log floor apply exactly as
 /// there.
-// Until sim/step.rs calls it for `TrackingMode::Off` (the tests do already).
-#[cfg_attr(not(test), allow(dead_code))]
 #[inline]
 pub(crate) fn interaction_force_kept(
     p: &PairInputs<'_>,

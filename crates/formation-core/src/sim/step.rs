@@ -6,7 +6,7 @@ use rand::RngExt;
 use rayon::prelude::*;
 
 use super::Simulation;
-use super::pairs::{PairInputs, interaction_force};
+use super::pairs::{PairInputs, interaction_force, interaction_force_kept};
 use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
 use crate::scenario::{RobotKind, TrackingMode};
@@ -109,8 +109,7 @@ impl Simulation {
                 .for_each(|(k, ((((f, near), rng), cap), dropped))| {
                     let i = k + 1;
                     let (mut fi, nn, lost, target) = if track.mode == TrackingMode::Off {
-                        let (f, nn, lost) =
-                            interaction_force(&inputs, i, head, &p.leader_link, |_| tracking::Link::Kept);
+                        let (f, nn, lost) = interaction_force_kept(&inputs, i, head, &p.leader_link);
                         (f, nn, lost, head)
                     } else {
                         let probe =
