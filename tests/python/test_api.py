@@ -297,6 +297,9 @@ def test_metrics(sim: Simulation):
         "arrived_fraction",
         "trapped",
         "max_speed_mps",
+        "tracking_time_s",
+        "cap_switches",
+        "broken_links_max",
     ]
     assert list(m) == expected
     for k in ("n_robots", "n_followers", "steps", "collisions", "obstacle_contacts", "arrived", "trapped"):
