@@ -13,6 +13,9 @@ use std::path::PathBuf;
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use formation_core::{Scenario, Simulation};
 
+#[path = "lattice.rs"]
+mod lattice;
+
 /// A 600 × 600 pixel (0.1 m) world with a grid of 2 m square pillars every 10 m.
 fn world() -> PathBuf {
     let path = std::env::temp_dir().join("formation-bench-pillars.png");
@@ -89,5 +92,29 @@ fn threads(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, step, threads);
+/// A lattice team (benches/lattice.rs) with sonar off: the step is the pair pass plus O(N)
+/// bookkeeping. `pairs`: every pair in range (d1 = 100 m ≥ the team's extent up to N = 4 096;
+/// the core picks all pairs); `pairs_cutoff`: d1 = 3·d0 at constant density (the core picks
+/// the neighbour grid).
+fn pairs(c: &mut Criterion) {
+    for (name, d1, sizes) in
+        [("pairs", 1000.0, &[1024, 4096, 16384][..]), ("pairs_cutoff", 3.0 * lattice::PITCH, &[1024, 4096, 16384][..])]
+    {
+        let mut group = c.benchmark_group(name);
+        group.sample_size(10);
+        for &n in sizes {
+            let (map, text) = lattice::scenario(n, d1, false);
+            let s = Scenario::from_toml(&text, "bench.toml", std::path::Path::new("/"), &[]).expect("valid");
+            let sim = Simulation::new(&s).expect("valid team");
+            let _ = std::fs::remove_file(map);
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+                b.iter_batched_ref(|| sim.clone(), |s| black_box(s).step(), BatchSize::LargeInput)
+            });
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, step, threads, pairs);
 criterion_main!(benches);

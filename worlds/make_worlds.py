@@ -14,6 +14,8 @@ import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BLACK, WHITE, RED, GREEN = (0, 0, 0), (255, 255, 255), (255, 0, 0), (0, 255, 0)
+# Group colours of a hierarchy (Test 6): each group's first pixel in row-major order leads it.
+BLUE, YELLOW, CYAN = (0, 0, 255), (255, 255, 0), (0, 255, 255)
 
 
 def write_png(path, pixels):
@@ -65,7 +67,8 @@ def world(name, width_m, height_m, res, shapes, leader, followers, folder="thesi
     if leader is not None:
         put(leader, RED)
     for p in followers:
-        put(p, GREEN)
+        # A follower is (x, y), green, or (x, y, colour) for a group of a hierarchy.
+        put(p[:2], p[2] if len(p) > 2 else GREEN)
     os.makedirs(os.path.join(HERE, folder), exist_ok=True)
     write_png(os.path.join(HERE, folder, name + ".png"), pixels)
 
@@ -98,6 +101,18 @@ def main():
     # Test 7: differential teams in the open, 20 + 1 and 6 + 1.
     world("open21", 40, 40, 0.1, [], (20.0, 20.0), ring((20.0, 20.0), 5.0, 6, 0.2) + ring((20.0, 20.0), 9.5, 14, 0.5))
     world("open6", 30, 30, 0.1, [], (8.0, 15.0), ring((8.0, 15.0), 4.0, 6, 0.3))
+    # Test 2: 24 followers (N = 25) scattered around the leader.
+    world("open24", 30, 30, 0.1, [], c, ring(c, 6.0, 9, 0.2) + ring(c, 9.5, 15, 0.45))
+    # Test 6: 29 robots in 4 groups; C1 is the leader (red) and 6 greens, C2-C4 blue, yellow
+    # and cyan, each group starting as a cluster in its own quadrant (its first pixel in
+    # row-major order, the topmost, is its leader).
+    groups = [((-9.0, 9.0), BLUE, 7), ((9.0, 9.0), YELLOW, 7), ((9.0, -9.0), CYAN, 8)]
+    c6 = (25.0, 25.0)
+    test06 = [p for p in ring((c6[0] - 9.0, c6[1] - 9.0), 2.5, 6, 0.4)]
+    for (dx, dy), colour, count in groups:
+        g = (c6[0] + dx, c6[1] + dy)
+        test06 += [(g[0], g[1] + 3.0, colour)] + [(x, y, colour) for x, y in ring(g, 2.0, count - 1, 0.3)]
+    world("test06", 50, 50, 0.1, [], c6, test06)
     # Test 9: Test 8's obstacles in a 40 m x 40 m arena, with 1, 5 and 10 followers.
     field9 = [
         rect(14.0, 22.0, 18.0, 28.0),

@@ -16,6 +16,7 @@ pub mod render;
 pub mod scenario;
 pub mod sim;
 pub mod sonar;
+pub mod topology;
 pub mod tracking;
 pub mod vehicle;
 pub mod world;

@@ -59,11 +59,15 @@ pub struct Metrics {
     pub cap_switches: u64,
     /// Most vehicle links dropped at once (3.3.2), counting each robot's side.
     pub broken_links_max: u64,
+    /// Smallest centre distance between bodies of different groups over the run (m; the
+    /// thesis saw groups of a hierarchy come critically close, Test 6); absent with one group.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_intergroup_distance_m: Option<f64>,
 }
 
 impl Metrics {
     /// The metric names in their fixed order (the sweep CSV's columns).
-    pub const NAMES: [&'static str; 18] = [
+    pub const NAMES: [&'static str; 19] = [
         "n_robots",
         "n_followers",
         "steps",
@@ -82,6 +86,7 @@ impl Metrics {
         "tracking_time_s",
         "cap_switches",
         "broken_links_max",
+        "min_intergroup_distance_m",
     ];
 
     /// `(name, value)` pairs in [`Self::NAMES`] order, leaving out absent ones.
@@ -106,6 +111,7 @@ impl Metrics {
             Some(Float(self.tracking_time_s)),
             Some(Int(self.cap_switches)),
             Some(Int(self.broken_links_max)),
+            self.min_intergroup_distance_m.map(Float),
         ];
         Self::NAMES.iter().zip(all).filter_map(|(n, v)| v.map(|v| (*n, v))).collect()
     }

@@ -47,6 +47,9 @@ pub struct Scenario {
     /// Integration and control constants.
     #[serde(default)]
     pub sim: SimConfig,
+    /// Formations of a hierarchy (2.5, Test 6) beyond the map's colour groups.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<GroupConfig>,
     /// Team placement for maps without coloured pixels.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub team: Option<TeamConfig>,
@@ -316,15 +319,77 @@ impl LinkConfig {
 }
 
 /// `[links]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct LinksConfig {
     /// Multiply every ξ by 1/(N(N−1)), N the team size with the leader (Test 1 remark).
     pub scale_by_pairs: bool,
-    /// Vehicle–leader link (Table 4.10).
+    /// Vehicle–leader link (Table 4.10); level 1 of a hierarchy.
     pub leader: LinkConfig,
-    /// Vehicle–vehicle link.
+    /// Vehicle–vehicle link; level 1 of a hierarchy.
     pub vehicle: LinkConfig,
+    /// `[[links.levels]]`: the links of hierarchy levels 2, 3, … in order (Table 4.6).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub levels: Vec<LevelConfig>,
+    /// An explicit link graph (section 6.1, Figure 6.2): pairs of robot indices (0 = the
+    /// leader, followers 1…n). When given, exactly these pairs are linked.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pairs: Vec<[usize; 2]>,
+    /// What pairs without a link feel.
+    pub unlinked: Unlinked,
+}
+
+/// One level of a hierarchy: its vehicle–leader and vehicle–vehicle links.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct LevelConfig {
+    /// The link of a member to its formation's leader.
+    pub leader: LinkConfig,
+    /// The link between two members.
+    pub vehicle: LinkConfig,
+}
+
+/// What two robots without a link feel (section 6.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Unlinked {
+    /// The repulsive part of the robot's own vehicle link (the force clipped to push apart),
+    /// so that they still avoid each other.
+    #[default]
+    Repulsive,
+    /// Nothing: the robots ignore each other (the thesis' Test 6).
+    None,
+}
+
+/// `[[groups]]`: one formation of a hierarchy (2.5), named by robot indices (0 = the
+/// leader, followers 1…n in map or list order).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroupConfig {
+    /// The formation's leader: its members' leader link points at it.
+    pub leader: usize,
+    /// The members, linked to each other and to `leader`.
+    pub members: Vec<usize>,
+    /// The formation's level (1 = `[links.leader]`/`[links.vehicle]`, k ≥ 2 = `links.levels[k − 2]`).
+    #[serde(default = "level_one")]
+    pub level: usize,
+}
+
+fn level_one() -> usize {
+    1
+}
+
+/// `[sim] neighbours`: how the pair pass finds a robot's neighbours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum NeighbourSearch {
+    /// The cheaper of the two by an estimate made each step from the team's spread.
+    #[default]
+    Auto,
+    /// Every pair (O(N²)).
+    AllPairs,
+    /// A uniform grid of cells one cutoff wide (near O(N) with a short cutoff).
+    Grid,
 }
 
 /// `[sonar]`.
@@ -446,11 +511,22 @@ pub struct SimConfig {
     pub v_max: f64,
     /// End the run once every follower is inside `[goal]`.
     pub stop_when_arrived: bool,
+    /// How the pair pass finds neighbours.
+    pub neighbours: NeighbourSearch,
 }
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { dt: 0.01, steps: 6000, seed: 1, kappa: 2.0, f_max: 40.0, v_max: 6.0, stop_when_arrived: false }
+        Self {
+            dt: 0.01,
+            steps: 6000,
+            seed: 1,
+            kappa: 2.0,
+            f_max: 40.0,
+            v_max: 6.0,
+            stop_when_arrived: false,
+            neighbours: NeighbourSearch::Auto,
+        }
     }
 }
 

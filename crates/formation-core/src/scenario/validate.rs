@@ -167,6 +167,30 @@ impl Scenario {
         }
         c.link("links.leader", &self.links.leader)?;
         c.link("links.vehicle", &self.links.vehicle)?;
+        for (k, level) in self.links.levels.iter().enumerate() {
+            for (side, l) in [("leader", &level.leader), ("vehicle", &level.vehicle)] {
+                let key = format!("links.levels[{k}].{side}");
+                if l.potential == PotentialKind::Navigation {
+                    return Err(c.fail(&format!("{key}.potential"), "\"navigation\" is the top leader's link only"));
+                }
+                c.link(&key, l)?;
+            }
+        }
+        for (k, [a, b]) in self.links.pairs.iter().enumerate() {
+            if a == b {
+                return Err(c.fail(&format!("links.pairs[{k}]"), format!("links robot {a} to itself")));
+            }
+        }
+        for (k, g) in self.groups.iter().enumerate() {
+            let top = self.links.levels.len() + 1;
+            if g.level == 0 || g.level > top {
+                let message = format!("is {} but the levels run from 1 to {top} (add [[links.levels]])", g.level);
+                return Err(c.fail(&format!("groups[{k}].level"), message));
+            }
+            if g.members.is_empty() {
+                return Err(c.fail(&format!("groups[{k}].members"), "is empty"));
+            }
+        }
         for (i, b) in self.sonar.bearings_deg.iter().enumerate() {
             c.finite(&format!("sonar.bearings_deg[{i}]"), *b)?;
         }

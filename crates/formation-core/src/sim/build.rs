@@ -6,6 +6,7 @@ use std::sync::Arc;
 use rand_pcg::Pcg64;
 
 use super::measure::Tracker;
+use super::neighbours::NeighbourGrid;
 use super::{Simulation, State, StepParams};
 use crate::error::{Error, ScenarioError, WorldError};
 use crate::leader::LeaderDriver;
@@ -13,6 +14,7 @@ use crate::navigation::{Disc, NavigationFunction, SphereWorld};
 use crate::potential::PotentialKind;
 use crate::scenario::{Followers, LeaderKind, RobotSpec, Scenario, UnknownPolicy};
 use crate::sonar::{Repulsion, SonarParams};
+use crate::topology::Topology;
 use crate::tracking::TrackLog;
 use crate::world::bitmap::GROUP_COLOURS;
 use crate::world::distance::DistanceField;
@@ -118,9 +120,22 @@ impl Simulation {
             ));
         }
         let mut overlaps = 0u64;
+        let (xs, ys): (Vec<f64>, Vec<f64>) = team.iter().map(|t| (t.0[0], t.0[1])).unzip();
+        let r_max = specs.iter().map(|s| s.body.radius).fold(0.0, f64::max);
+        // Candidates from a neighbour grid two radii wide (all pairs when it cannot be built).
+        let mut grid = NeighbourGrid::default();
+        let gridded = grid.rebuild(&xs, &ys, &[], 2.0 * r_max);
+        let mut close = Vec::new();
         for i in first..team.len() {
+            close.clear();
+            if gridded && i > 0 {
+                close.extend(grid.runs(i).into_iter().flatten().map(|k| grid.order[k] as usize).filter(|&j| j > i));
+                close.sort_unstable();
+            } else {
+                close.extend(i + 1..team.len());
+            }
             let (a, ra) = (team[i].0, specs[i].body.radius);
-            for j in i + 1..team.len() {
+            for &j in &close {
                 let (b, touch) = (team[j].0, ra + specs[j].body.radius);
                 let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
                 if dx * dx + dy * dy < touch * touch {
@@ -139,6 +154,11 @@ impl Simulation {
         }
         let n = team.len();
         let scale = if scenario.links.scale_by_pairs && n > 1 { 1.0 / (n * (n - 1)) as f64 } else { 1.0 };
+        let colours: Vec<Option<u8>> = team
+            .iter()
+            .map(|t| t.2.and_then(|c| GROUP_COLOURS.iter().position(|g| g.0 == c)).map(|g| g as u8))
+            .collect();
+        let topology = Topology::new(scenario, &colours, scale).map_err(|(key, message)| fail(&key, message))?;
         let o = &scenario.obstacles;
         let params = StepParams {
             dt: scenario.sim.dt,
@@ -176,6 +196,10 @@ impl Simulation {
             track_log: TrackLog::new(scenario.tracking.log_len, scenario.tracking.log_spacing),
             navigation: navigation(scenario, &world)?,
             caps: vec![None; n],
+            topology: Arc::new(topology),
+            neighbours: Default::default(),
+            contact_reach: 2.0 * specs.iter().map(|s| s.body.radius).fold(0.0, f64::max),
+            nearest_other_group: vec![f64::INFINITY; n],
             dropped: vec![0; n],
             initial: state.clone(),
             state,

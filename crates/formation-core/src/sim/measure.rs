@@ -1,6 +1,7 @@
 //! Metric bookkeeping during a run: pair distances, contacts, clearance, speeds.
 
 use super::Simulation;
+use super::neighbours::NeighbourGrid;
 use crate::metrics::{CONTACT_HYSTERESIS, Metrics};
 
 /// Running extrema and contact sets.
@@ -22,6 +23,7 @@ pub(crate) struct Tracker {
     tracking_steps: u64,
     cap_switches: u64,
     broken_max: u64,
+    min_intergroup: f64,
     wall_time: f64,
 }
 
@@ -46,6 +48,7 @@ impl Tracker {
             tracking_steps: 0,
             cap_switches: 0,
             broken_max: 0,
+            min_intergroup: f64::INFINITY,
             wall_time: 0.0,
         }
     }
@@ -65,37 +68,7 @@ impl Tracker {
         let first = sim.first_body();
         let (lx, ly) = (s.x[0], s.y[0]);
         let nf = n - 1;
-        // Formation error over active links with their nominal d0: r² against the cutoff²,
-        // a root only for a link in range. Rows in parallel, each whole on one thread, then
-        // summed in index order: the same bits on any number of threads.
-        use rayon::prelude::*;
-        let (vl, ll) = (sim.params.vehicle, sim.params.leader_link);
-        let (vc2, lc2) = (vl.cutoff() * vl.cutoff(), ll.cutoff() * ll.cutoff());
-        let (xs, ys) = (&s.x, &s.y);
-        let rows: Vec<(f64, u64)> = (1..n)
-            .into_par_iter()
-            .with_min_len(16)
-            .map(|i| {
-                let (xi, yi) = (xs[i], ys[i]);
-                let (mut err, mut links) = (0.0, 0u64);
-                let (dx, dy) = (xi - lx, yi - ly);
-                let r2 = dx * dx + dy * dy;
-                if r2 <= lc2 {
-                    err += (r2.sqrt() - ll.d0).abs();
-                    links += 1;
-                }
-                for (&xj, &yj) in xs[i + 1..].iter().zip(&ys[i + 1..]) {
-                    let (dx, dy) = (xi - xj, yi - yj);
-                    let r2 = dx * dx + dy * dy;
-                    if r2 <= vc2 {
-                        err += (r2.sqrt() - vl.d0).abs();
-                        links += 1;
-                    }
-                }
-                (err, links)
-            })
-            .collect();
-        let (err, links) = rows.iter().fold((0.0, 0u64), |(e, l), &(re, rl)| (e + re, l + rl));
+        let (err, links) = formation_error(sim);
         let goal = sim.scenario.goal;
         let arrived = goal
             .filter(|_| nf > 0)
@@ -119,6 +92,8 @@ impl Tracker {
             tracking_time_s: if nf > 0 { self.tracking_steps as f64 * sim.params.dt / nf as f64 } else { 0.0 },
             cap_switches: self.cap_switches,
             broken_links_max: self.broken_max,
+            min_intergroup_distance_m: (sim.topology.is_grouped() && self.min_intergroup.is_finite())
+                .then_some(self.min_intergroup),
             heading_rate_rms_radps: (self.turn_rate_samples > 0)
                 .then(|| (self.turn_rate_sq / self.turn_rate_samples as f64).sqrt()),
         }
@@ -166,6 +141,7 @@ impl Simulation {
             }
             if i >= 1 {
                 t.min_pair = t.min_pair.min(self.nearest[i]);
+                t.min_intergroup = t.min_intergroup.min(self.nearest_other_group[i]);
                 if self.nearest[i] < self.radius[i] + r_max + CONTACT_HYSTERESIS {
                     t.candidates.push(i);
                 }
@@ -210,4 +186,61 @@ impl Simulation {
         t.next_contacts.sort_unstable();
         std::mem::swap(&mut t.contacts, &mut t.next_contacts);
     }
+}
+
+/// The formation error's sum and count over active links (each link's nominal d0, r within
+/// its cutoff), measured on the body centres. Candidates come from a neighbour grid when the
+/// links are short against the team's spread. Rows in parallel, each whole on one thread,
+/// then summed in index order: the same bits on any number of threads.
+fn formation_error(sim: &Simulation) -> (f64, u64) {
+    use rayon::prelude::*;
+    let (xs, ys) = (&sim.state.x, &sim.state.y);
+    let t = &*sim.topology;
+    let n = xs.len();
+    let followers = (n - 1) as u64;
+    let mut grid = NeighbourGrid::default();
+    let use_grid = grid.rebuild(xs, ys, &[], t.vehicle_reach()) && grid.candidates() < followers * followers / 4;
+    let term = |i: usize, j: usize, link: &crate::potential::LinkParams| {
+        let (dx, dy) = (xs[i] - xs[j], ys[i] - ys[j]);
+        let (r2, c) = (dx * dx + dy * dy, link.cutoff());
+        if r2 <= c * c { Some((r2.sqrt() - link.d0).abs()) } else { None }
+    };
+    let rows: Vec<(f64, u64)> = (1..n)
+        .into_par_iter()
+        .with_min_len(16)
+        .map(|i| {
+            let (mut err, mut links) = (0.0, 0u64);
+            let mut add = |e: Option<f64>| {
+                if let Some(e) = e {
+                    err += e;
+                    links += 1;
+                }
+            };
+            let parent = t.parent[i];
+            let lv = t.links_of(i);
+            if !t.has_pairs() || t.linked(i, parent) {
+                add(term(i, parent, &lv.leader));
+            }
+            // Each vehicle link once, from its lower index; leader links are counted above.
+            let vehicle = |j: usize| j > i && j != parent && t.parent[j] != i && t.linked(i, j);
+            if t.has_pairs() {
+                for &j in t.listed(i).iter().filter(|&&j| vehicle(j)) {
+                    add(term(i, j, &lv.vehicle));
+                }
+            } else if use_grid {
+                for k in grid.runs(i).into_iter().flatten() {
+                    let j = grid.order[k] as usize;
+                    if vehicle(j) {
+                        add(term(i, j, &lv.vehicle));
+                    }
+                }
+            } else {
+                for j in (i + 1..n).filter(|&j| vehicle(j)) {
+                    add(term(i, j, &lv.vehicle));
+                }
+            }
+            (err, links)
+        })
+        .collect();
+    rows.iter().fold((0.0, 0u64), |(e, l), &(re, rl)| (e + re, l + rl))
 }

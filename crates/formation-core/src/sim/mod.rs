@@ -6,6 +6,7 @@
 
 mod build;
 mod measure;
+mod neighbours;
 mod pairs;
 mod step;
 
@@ -19,12 +20,14 @@ use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
 use crate::scenario::Scenario;
 use crate::sonar::{Repulsion, SonarParams};
+use crate::topology::Topology;
 use crate::tracking::{Cap, TrackLog};
 use crate::vehicle::{self, Body};
 use crate::world::World;
 use crate::world::distance::DistanceField;
 
 use measure::Tracker;
+use neighbours::NeighbourGrid;
 
 /// Per-step numeric knobs (`Copy`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,9 +40,9 @@ pub struct StepParams {
     pub f_max: f64,
     /// Speed saturation (m/s); 0 = none.
     pub v_max: f64,
-    /// Vehicle–vehicle link, ξ already scaled.
+    /// Vehicle–vehicle link (level 1 of a hierarchy), ξ already scaled.
     pub vehicle: LinkParams,
-    /// Vehicle–leader link, ξ already scaled.
+    /// Vehicle–leader link (level 1 of a hierarchy), ξ already scaled.
     pub leader_link: LinkParams,
     /// Followers' repulsion.
     pub repulsion: Repulsion,
@@ -88,6 +91,11 @@ pub struct Simulation {
     track_log: TrackLog,
     navigation: Option<Arc<NavigationFunction>>,
     caps: Vec<Cap>,
+    topology: Arc<Topology>,
+    neighbours: NeighbourGrid,
+    /// Twice the largest radius: the distance within which two bodies can touch.
+    contact_reach: f64,
+    nearest_other_group: Vec<f64>,
     dropped: Vec<u32>,
     repulsion: Vec<[f64; 2]>,
     readings: Vec<f64>,
@@ -199,6 +207,10 @@ impl Simulation {
     /// Vehicle links each follower dropped in the last step (3.3.2); one entry per follower.
     pub fn dropped_links(&self) -> &[u32] {
         &self.dropped[1..]
+    }
+    /// The team's links: formations of a hierarchy, explicit pairs.
+    pub fn topology(&self) -> &Topology {
+        &self.topology
     }
     /// The leader's driver (path and operator command).
     pub fn driver(&self) -> &LeaderDriver {

@@ -1,57 +1,122 @@
-//! The O(N²) interaction pass (thesis 2.2, eq. 2.13): for each follower the sum of the
-//! central forces from every other follower and from the leader.
+//! The interaction pass (thesis 2.2, eq. 2.13): for each follower the sum of the central
+//! forces from its teammates and from its leader, over the links of the team's topology
+//! (hierarchies 2.5, explicit link graphs 6.1).
 //!
 //! Two entry points with the same result up to rounding:
 //!
 //! * [`interaction_force`], scalar, with a per-link closure (link breaking while tracking,
-//!   thesis 3.3.2); its sum runs over j in increasing order.
-//! * [`interaction_force_kept`], the common case where every vehicle link is kept: one
-//!   `match` on the potential kind and the bump per robot, then a branch-free 4-lane SIMD
-//!   loop over all followers (j = i included and discarded by a select) with one sqrt and
-//!   one division a pair; the lanes are summed in a fixed order at the end.
+//!   thesis 3.3.2).
+//! * [`interaction_force_fast`], the common case where no link is broken: one `match` on the
+//!   potential kind and the bump per robot, then a branch-free 4-lane SIMD loop over the
+//!   candidates (robot i itself and its leader discarded by a select) with one sqrt and one
+//!   division a pair; the lanes are summed in a fixed order at the end.
 //!
-//! Either way each robot's sum is computed whole by one task in an order that depends only
-//! on N, so results are bit-identical on any number of threads.
+//! The candidates are every follower, or with a [`NeighbourGrid`] the followers in the 3 × 3
+//! cells around robot i. Either way each robot's sum is computed whole by one task in an
+//! order that depends only on the state, so results are bit-identical on any number of
+//! threads.
 
 use wide::f64x4;
 
+use super::neighbours::NeighbourGrid;
 use crate::potential::{Bump, LinkParams, PotentialKind};
+use crate::scenario::Unlinked;
+use crate::topology::{LANE_CLASS, LANE_GROUP, LANE_PARENT, Topology};
 pub(crate) use crate::tracking::Link;
 
-/// What the pass reads: positions at time t and the vehicle link.
+/// What the pass reads: positions at time t and the team's links.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct PairInputs<'a> {
     /// x of every body, leader at index 0.
     pub xs: &'a [f64],
     /// y of every body.
     pub ys: &'a [f64],
-    /// Vehicle–vehicle link.
-    pub vehicle: LinkParams,
+    /// Who is linked to whom, and with which parameters.
+    pub topology: &'a Topology,
     /// Whether the leader has a body (counts for the nearest distance).
     pub leader_is_body: bool,
+    /// The neighbour grid over `xs`, `ys`, when the pass uses one.
+    pub grid: Option<&'a NeighbourGrid>,
 }
 
-/// Force on robot i from robot j at offset `(dx, dy) = q_j − q_i`: `F_i = −f(r) q̂_ij`.
+/// The pass's result for one follower.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PairSum {
+    /// The interaction force (N).
+    pub force: [f64; 2],
+    /// Distance to the nearest other body seen (m).
+    pub nearest: f64,
+    /// Distance to the nearest body of another group seen (m).
+    pub nearest_other_group: f64,
+    /// Links dropped by link breaking (3.3.2).
+    pub dropped: u32,
+}
+
+impl PairSum {
+    const EMPTY: Self =
+        Self { force: [0.0; 2], nearest: f64::INFINITY, nearest_other_group: f64::INFINITY, dropped: 0 };
+}
+
+/// Force on robot i from robot j at offset `(dx, dy) = q_j − q_i`: `F_i = −f(r) q̂_ij`;
+/// returns the force, r and the magnitude f (negative repels).
 ///
 /// Coincident robots use the fixed direction `q̂_ij = (sign(i − j), 0)`, which is
 /// antisymmetric, so they separate and Newton's third law still holds.
 #[inline(always)]
-fn central(link: &LinkParams, dx: f64, dy: f64, i: usize, j: usize) -> (f64, f64, f64) {
+fn central(link: &LinkParams, dx: f64, dy: f64, i: usize, j: usize) -> (f64, f64, f64, f64) {
     let r2 = dx * dx + dy * dy;
     let r = r2.sqrt();
     let f = link.magnitude(r);
     if r > 0.0 {
-        (f * dx / r, f * dy / r, r)
+        (f * dx / r, f * dy / r, r, f)
     } else {
         let s = if i > j { -1.0 } else { 1.0 };
-        (f * s, 0.0, 0.0)
+        (f * s, 0.0, 0.0, f)
     }
 }
 
-/// The interaction force on follower `i` (≥ 1): the vehicle links it keeps (`broken(j)`
-/// drops the link to j, thesis 3.3.2) and its leader link `leader` toward `target` (the
-/// leader, or the CAP while tracking). Also returns the distance to the nearest other body
-/// and the number of links dropped.
+/// What an unlinked pair (section 6.1), or a link kept repulsive-only (3.3.2), feels of a
+/// pair force of magnitude `f`: all of it while it repels, nothing while it attracts.
+#[inline(always)]
+fn repulsive_part(f: f64) -> bool {
+    f < 0.0
+}
+
+/// The vehicle-link term of robot j on robot i, linked or not, with the tracking closure's
+/// say over a linked pair; adds to `s`.
+#[inline(always)]
+fn vehicle_term(p: &PairInputs<'_>, i: usize, j: usize, link: &LinkParams, state: Link, s: &mut PairSum) {
+    let t = p.topology;
+    let (dx, dy) = (p.xs[j] - p.xs[i], p.ys[j] - p.ys[i]);
+    let (gx, gy, r, f) = central(link, dx, dy, i, j);
+    s.nearest = s.nearest.min(r);
+    if t.group[j] != t.group[i] {
+        s.nearest_other_group = s.nearest_other_group.min(r);
+    }
+    let keep = match state {
+        Link::Kept => true,
+        Link::Dropped => false,
+        Link::RepulsiveOnly => repulsive_part(f),
+    };
+    if keep {
+        s.force[0] += gx;
+        s.force[1] += gy;
+    }
+}
+
+/// How an unlinked pair is treated, as a link state.
+#[inline(always)]
+fn unlinked_state(unlinked: Unlinked) -> Link {
+    match unlinked {
+        Unlinked::Repulsive => Link::RepulsiveOnly,
+        Unlinked::None => Link::Dropped,
+    }
+}
+
+/// The interaction force on follower `i` (≥ 1): its vehicle links (`broken(j)` may drop the
+/// link to a linked teammate j, thesis 3.3.2), the repulsive part from unlinked robots, and
+/// its leader link `leader` toward `target` (its formation's leader, or the CAP while
+/// tracking).
 #[inline]
 pub(crate) fn interaction_force(
     p: &PairInputs<'_>,
@@ -59,36 +124,75 @@ pub(crate) fn interaction_force(
     target: [f64; 2],
     leader: &LinkParams,
     mut broken: impl FnMut(usize) -> Link,
-) -> ([f64; 2], f64, u32) {
-    let (xi, yi) = (p.xs[i], p.ys[i]);
-    let (mut fx, mut fy) = (0.0, 0.0);
-    let mut nearest = f64::INFINITY;
-    let mut dropped = 0;
-    let n = p.xs.len();
-    for j in (1..i).chain(i + 1..n) {
-        let (gx, gy, r) = central(&p.vehicle, p.xs[j] - xi, p.ys[j] - yi, i, j);
-        nearest = nearest.min(r);
-        match broken(j) {
-            Link::Kept => {
-                fx += gx;
-                fy += gy;
-            }
-            Link::Dropped => dropped += 1,
-            Link::RepulsiveOnly => {
-                dropped += 1;
-                // The pair force is along q̂_ij; keep it only where it pushes i away from j.
-                if gx * (p.xs[j] - xi) + gy * (p.ys[j] - yi) < 0.0 {
-                    fx += gx;
-                    fy += gy;
+) -> PairSum {
+    let t = p.topology;
+    let vehicle = t.links_of(i).vehicle;
+    let parent = t.parent[i];
+    let mut s = PairSum::EMPTY;
+    let mut visit = |j: usize, s: &mut PairSum| {
+        if t.parent[j] == i && !t.linked(i, j) {
+            // A leader ignores its own members (see `Kernel::chunk`); they still count as near.
+            let (dx, dy) = (p.xs[j] - p.xs[i], p.ys[j] - p.ys[i]);
+            s.nearest = s.nearest.min((dx * dx + dy * dy).sqrt());
+            return;
+        }
+        let state = if t.linked(i, j) {
+            let state = broken(j);
+            s.dropped += u32::from(state != Link::Kept);
+            state
+        } else {
+            unlinked_state(t.unlinked)
+        };
+        vehicle_term(p, i, j, &vehicle, state, s);
+    };
+    match p.grid {
+        Some(g) => {
+            for k in g.runs(i).into_iter().flatten() {
+                let j = g.order[k] as usize;
+                if j != i && j != parent {
+                    visit(j, &mut s);
                 }
             }
         }
+        None => {
+            for j in (1..p.xs.len()).filter(|&j| j != i && j != parent) {
+                visit(j, &mut s);
+            }
+        }
     }
-    if p.leader_is_body {
-        nearest = nearest.min((p.xs[0] - xi).hypot(p.ys[0] - yi));
+    if parent != 0 && p.leader_is_body {
+        visit(0, &mut s);
     }
-    let (gx, gy, _) = central(leader, target[0] - xi, target[1] - yi, i, 0);
-    ([fx + gx, fy + gy], nearest, dropped)
+    leader_term(p, i, target, leader, s)
+}
+
+/// Adds robot i's leader link toward `target`, and its leader's distance to the nearest
+/// ones. Under `links.pairs` an unlisted leader is an unlinked robot.
+#[inline(always)]
+fn leader_term(p: &PairInputs<'_>, i: usize, target: [f64; 2], leader: &LinkParams, mut s: PairSum) -> PairSum {
+    let t = p.topology;
+    let parent = t.parent[i];
+    let (xi, yi) = (p.xs[i], p.ys[i]);
+    if parent != 0 || p.leader_is_body {
+        let r = (p.xs[parent] - xi).hypot(p.ys[parent] - yi);
+        s.nearest = s.nearest.min(r);
+        if t.group[parent] != t.group[i] {
+            s.nearest_other_group = s.nearest_other_group.min(r);
+        }
+    }
+    let (gx, gy) = if !t.has_pairs() || t.linked(i, parent) {
+        let (gx, gy, _, _) = central(leader, target[0] - xi, target[1] - yi, i, 0);
+        (gx, gy)
+    } else if parent == 0 && !p.leader_is_body {
+        (0.0, 0.0)
+    } else {
+        let (dx, dy) = (p.xs[parent] - xi, p.ys[parent] - yi);
+        let (gx, gy, _, f) = central(&t.links_of(i).vehicle, dx, dy, i, parent);
+        if t.unlinked == Unlinked::Repulsive && repulsive_part(f) { (gx, gy) } else { (0.0, 0.0) }
+    };
+    s.force[0] += gx;
+    s.force[1] += gy;
+    s
 }
 
 /// The force weight `w(r) = f(r)/r` of one potential profile, four lanes at a time, so
@@ -99,7 +203,7 @@ trait Profile: Copy {
 }
 
 /// V_I3: `f/r = ξ (r − d0³/r²)`. [`crate::potential::raw_magnitude`] floors r at 1e-9 m;
-/// [`row`] leaves rows with a neighbour that close to the scalar path.
+/// [`interaction_force_fast`] leaves rows with a neighbour that close to the scalar path.
 #[derive(Clone, Copy)]
 struct CubicLog {
     xi: f64x4,
@@ -142,73 +246,160 @@ impl Profile for Conic {
     }
 }
 
-/// Σ_j w(r_ij)·(q_j − q_i) over the followers `xs`, `ys` (robot i itself is `xs[i − 1]`),
-/// and the distance to the nearest of them other than i; `None` when some j ≠ i is closer
-/// than 1e-9 m, for the caller to redo with the scalar path: coincident robots (r = 0) take
-/// its antisymmetric rule, and the cubic-log floor at 1e-9 m is applied there.
-///
-/// Branch-free: the cutoff is a select, and so is robot i's own lane (and the padding of the
-/// last chunk), in the one chunk that holds it. A neighbour closer than the floor may make
-/// its term infinite or NaN, but it also makes the nearest distance < 1e-9, which discards
-/// the row. The four lanes are summed as `(l0 + l1) + (l2 + l3)` whatever the target's
-/// vector width.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn row<P: Profile, const BUMP: bool>(
+/// The constants of one robot's SIMD row.
+#[derive(Clone, Copy)]
+struct Kernel<P> {
     profile: P,
     bump: Bump,
-    cutoff: f64,
-    xs: &[f64],
-    ys: &[f64],
-    i: usize,
-    xi: f64,
-    yi: f64,
-) -> Option<(f64, f64, f64)> {
-    const ZERO: f64x4 = f64x4::ZERO;
-    const FLOOR: f64 = 1e-9;
-    let (x0, y0) = (f64x4::splat(xi), f64x4::splat(yi));
-    let cut = f64x4::splat(cutoff);
-    let (a, b) = (f64x4::splat(bump.a), f64x4::splat(bump.b));
-    let inf = f64x4::splat(f64::INFINITY);
-    let (mut fx, mut fy, mut near) = (ZERO, ZERO, inf);
-    // `skip`: the lanes to leave out (a mask); ZERO outside robot i's chunk.
-    let mut lanes = |x: f64x4, y: f64x4, skip: f64x4| {
+    cut: f64x4,
+    x0: f64x4,
+    y0: f64x4,
+    /// Robot i's class, group and index (GROUPS only).
+    class: f64x4,
+    group: f64x4,
+    me: f64x4,
+    /// Whether unlinked pairs keep their repulsive part.
+    repulsive: bool,
+}
+
+/// Four-lane running sums: force, nearest, nearest of another group.
+#[derive(Clone, Copy)]
+struct Lanes {
+    fx: f64x4,
+    fy: f64x4,
+    near: f64x4,
+    other: f64x4,
+}
+
+const INF4: f64x4 = f64x4::splat(f64::INFINITY);
+
+impl<P: Profile> Kernel<P> {
+    /// One chunk of four candidates; `skip` masks the lanes to leave out.
+    ///
+    /// Branch-free: the cutoff, the unlinked pairs and the skipped lanes are selects. A
+    /// neighbour closer than 1e-9 m may make its term infinite or NaN, but it also makes the
+    /// nearest distance < 1e-9, which discards the row.
+    #[inline(always)]
+    fn chunk<const BUMP: bool, const GROUPS: bool>(
+        &self,
+        acc: &mut Lanes,
+        x: f64x4,
+        y: f64x4,
+        [class, group, parent]: [f64x4; 3],
+        skip: f64x4,
+    ) {
+        const ZERO: f64x4 = f64x4::ZERO;
         // The same operations as the scalar path up to r, so r (and the nearest) are exact.
-        let (dx, dy) = (x - x0, y - y0);
+        let (dx, dy) = (x - self.x0, y - self.y0);
         let r2 = dx * dx + dy * dy;
         let r = r2.sqrt();
-        let mut w = profile.weight(r, r2);
+        let mut w = self.profile.weight(r, r2);
         if BUMP {
             // β is 1 up to a and 0 beyond b = the cutoff: only the band between needs sin².
+            let (a, b) = (f64x4::splat(self.bump.a), f64x4::splat(self.bump.b));
             if (r.simd_gt(a) & r.simd_le(b) & !skip).any() {
-                w *= f64x4::new(r.to_array().map(|r| bump.value(r)));
+                w *= f64x4::new(r.to_array().map(|r| self.bump.value(r)));
             }
         }
+        if GROUPS {
+            // Unlinked robots repel or are ignored; a leader ignores its own members (as the
+            // top leader ignores the team, 2.3): they keep their distance by their leader link.
+            let unlinked = if self.repulsive { w.simd_lt(ZERO).select(w, ZERO) } else { ZERO };
+            w = class.simd_eq(self.class).select(w, parent.simd_eq(self.me).select(ZERO, unlinked));
+            acc.other = (skip | group.simd_eq(self.group)).select(INF4, r).fast_min(acc.other);
+        }
         // `r > cutoff` rather than `r ≤ cutoff`: a NaN position propagates, as in the scalar path.
-        let w = (r.simd_gt(cut) | skip).select(ZERO, w);
-        fx += w * dx;
-        fy += w * dy;
-        near = skip.select(inf, r).fast_min(near);
+        let w = (r.simd_gt(self.cut) | skip).select(ZERO, w);
+        acc.fx += w * dx;
+        acc.fy += w * dy;
+        acc.near = skip.select(INF4, r).fast_min(acc.near);
+    }
+
+    /// A run of candidates (the topology's `lanes` read only with GROUPS), leaving out the
+    /// entries at positions `skips` (`usize::MAX` for none). The last partial chunk is padded
+    /// with robot i's own position and masked.
+    #[inline(always)]
+    fn run<const BUMP: bool, const GROUPS: bool>(
+        &self,
+        acc: &mut Lanes,
+        xs: &[f64],
+        ys: &[f64],
+        lanes: [&[f64]; 3],
+        skips: [usize; 2],
+    ) {
+        let lane = f64x4::new([0.0, 1.0, 2.0, 3.0]);
+        let mask = |c: usize| {
+            let one = |s: usize| {
+                if s / 4 == c { lane.simd_eq(f64x4::splat((s % 4) as f64)) } else { f64x4::ZERO }
+            };
+            one(skips[0]) | one(skips[1])
+        };
+        let load = |v: &[f64], at: usize| f64x4::new([v[at], v[at + 1], v[at + 2], v[at + 3]]);
+        let full = xs.len() / 4;
+        for c in 0..full {
+            let at = 4 * c;
+            let skip = if c == skips[0] / 4 || c == skips[1] / 4 { mask(c) } else { f64x4::ZERO };
+            let cols = if GROUPS { lanes.map(|v| load(v, at)) } else { [f64x4::ZERO; 3] };
+            self.chunk::<BUMP, GROUPS>(acc, load(xs, at), load(ys, at), cols, skip);
+        }
+        let rest = xs.len() - 4 * full;
+        if rest > 0 {
+            let pad = |v: &[f64], fill: f64| {
+                let mut a = [fill; 4];
+                a[..rest].copy_from_slice(&v[4 * full..]);
+                f64x4::new(a)
+            };
+            let skip = lane.simd_ge(f64x4::splat(rest as f64)) | mask(full);
+            let (x0, y0) = (self.x0.to_array()[0], self.y0.to_array()[0]);
+            let cols = if GROUPS { lanes.map(|v| pad(v, -1.0)) } else { [f64x4::ZERO; 3] };
+            self.chunk::<BUMP, GROUPS>(acc, pad(xs, x0), pad(ys, y0), cols, skip);
+        }
+    }
+}
+
+/// Robot i's SIMD sums over its candidates: (fx, fy, nearest, nearest of another group);
+/// `None` when some candidate is closer than 1e-9 m, for the caller to redo with the scalar
+/// path (coincident robots take its antisymmetric rule, and the cubic-log floor applies).
+/// The four lanes are summed as `(l0 + l1) + (l2 + l3)` whatever the target's vector width.
+#[inline]
+fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
+    p: &PairInputs<'_>,
+    i: usize,
+    profile: P,
+    link: &LinkParams,
+) -> Option<(f64, f64, f64, f64)> {
+    const FLOOR: f64 = 1e-9;
+    let t = p.topology;
+    let k = Kernel {
+        profile,
+        bump: link.bump.unwrap_or(Bump { a: f64::INFINITY, b: f64::INFINITY }),
+        cut: f64x4::splat(link.cutoff()),
+        x0: f64x4::splat(p.xs[i]),
+        y0: f64x4::splat(p.ys[i]),
+        class: f64x4::splat(t.class[i]),
+        group: f64x4::splat(t.group[i]),
+        me: f64x4::splat(i as f64),
+        repulsive: t.unlinked == Unlinked::Repulsive,
     };
-    let lane = f64x4::new([0.0, 1.0, 2.0, 3.0]);
-    let k = i - 1;
-    let own = lane.simd_eq(f64x4::splat((k % 4) as f64));
-    let (xc, yc) = (xs.chunks_exact(4), ys.chunks_exact(4));
-    let (xr, yr) = (xc.remainder(), yc.remainder());
-    for (c, (x, y)) in xc.zip(yc).enumerate() {
-        let (x, y) = (f64x4::new([x[0], x[1], x[2], x[3]]), f64x4::new([y[0], y[1], y[2], y[3]]));
-        if c == k / 4 { lanes(x, y, own) } else { lanes(x, y, ZERO) }
+    let mut acc = Lanes { fx: f64x4::ZERO, fy: f64x4::ZERO, near: INF4, other: INF4 };
+    let parent = t.parent[i];
+    match p.grid {
+        None => {
+            let skips = [i - 1, if parent == 0 { usize::MAX } else { parent - 1 }];
+            k.run::<BUMP, GROUPS>(&mut acc, &p.xs[1..], &p.ys[1..], t.lanes().map(|v| &v[1..]), skips);
+        }
+        Some(g) => {
+            let (own, lead) = (g.slot[i] as usize, if parent == 0 { usize::MAX } else { g.slot[parent] as usize });
+            for run in g.runs(i) {
+                let at = |s: usize| if run.contains(&s) { s - run.start } else { usize::MAX };
+                let r = run.clone();
+                let lanes = [&g.cols[LANE_CLASS], &g.cols[LANE_GROUP], &g.cols[LANE_PARENT]].map(|v| &v[r.clone()]);
+                k.run::<BUMP, GROUPS>(&mut acc, &g.xs[r.clone()], &g.ys[r], lanes, [at(own), at(lead)]);
+            }
+        }
     }
-    // The last partial chunk, padded with robot i's own position.
-    if !xr.is_empty() {
-        let (mut x, mut y) = ([xi; 4], [yi; 4]);
-        x[..xr.len()].copy_from_slice(xr);
-        y[..yr.len()].copy_from_slice(yr);
-        let pad = lane.simd_ge(f64x4::splat(xr.len() as f64));
-        let skip = if k >= xs.len() - xr.len() { own | pad } else { pad };
-        lanes(f64x4::new(x), f64x4::new(y), skip);
-    }
-    let nearest = near.to_array().into_iter().fold(f64::INFINITY, |m, r| if r < m { r } else { m });
+    let min = |v: f64x4| v.to_array().into_iter().fold(f64::INFINITY, |m, r| if r < m { r } else { m });
+    let nearest = min(acc.near);
     if nearest < FLOOR {
         return None;
     }
@@ -216,86 +407,152 @@ fn row<P: Profile, const BUMP: bool>(
         let [l0, l1, l2, l3] = v.to_array();
         (l0 + l1) + (l2 + l3)
     };
-    Some((sum(fx), sum(fy), nearest))
+    Some((sum(acc.fx), sum(acc.fy), nearest, min(acc.other)))
 }
 
-/// [`interaction_force`] with every vehicle link kept (`|_| Link::Kept`, tracking off), by
-/// the SIMD kernel [`row`]: the same force up to rounding (~1e-15 relative to the sum of
-/// the terms' magnitudes), the same nearest distance exactly, no link dropped.
+/// [`interaction_force`] with no link broken (`|_| Link::Kept`, tracking off), by the SIMD
+/// kernel: the same force up to rounding (~1e-15 relative to the sum of the terms'
+/// magnitudes), the same nearest distances exactly, no link dropped.
 ///
-/// A robot with a neighbour closer than 1e-9 m (coincident robots, r = 0: rare, the start
-/// can have them and the dynamics separate them) takes the scalar path whole, so the
-/// antisymmetric rule `q̂_ij = (sign(i − j), 0)` and the cubic-log floor apply exactly as
-/// there.
+/// Explicit pairs (`links.pairs`) run the kernel with every pair unlinked and add the
+/// listed links back one by one. A robot with a neighbour closer than 1e-9 m (coincident
+/// robots, r = 0: rare, the start can have them and the dynamics separate them) takes the
+/// scalar path whole, so the antisymmetric rule `q̂_ij = (sign(i − j), 0)` and the cubic-log
+/// floor apply exactly as there.
 #[inline]
-pub(crate) fn interaction_force_kept(
-    p: &PairInputs<'_>,
-    i: usize,
-    target: [f64; 2],
-    leader: &LinkParams,
-) -> ([f64; 2], f64, u32) {
-    let (xi, yi) = (p.xs[i], p.ys[i]);
-    let v = &p.vehicle;
-    let (xs, ys) = (&p.xs[1..], &p.ys[1..]);
+pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64; 2], leader: &LinkParams) -> PairSum {
+    let t = p.topology;
+    let v = t.links_of(i).vehicle;
     let (xi4, d0) = (f64x4::splat(v.xi), f64x4::splat(v.d0));
-    let cutoff = v.cutoff();
-    let no_bump = Bump { a: f64::INFINITY, b: f64::INFINITY };
     let d03 = f64x4::splat(v.d0 * v.d0 * v.d0);
-    let sums = match (v.kind, v.bump) {
-        (PotentialKind::CubicLog, None) => {
-            row::<_, false>(CubicLog { xi: xi4, d03 }, no_bump, cutoff, xs, ys, i, xi, yi)
-        }
-        (PotentialKind::CubicLog, Some(b)) => row::<_, true>(CubicLog { xi: xi4, d03 }, b, cutoff, xs, ys, i, xi, yi),
-        (PotentialKind::Quadratic, None) => {
-            row::<_, false>(Quadratic { xi: xi4, d0 }, no_bump, cutoff, xs, ys, i, xi, yi)
-        }
-        (PotentialKind::Quadratic, Some(b)) => row::<_, true>(Quadratic { xi: xi4, d0 }, b, cutoff, xs, ys, i, xi, yi),
-        (PotentialKind::Conic, None) => row::<_, false>(Conic { xi: xi4, d0 }, no_bump, cutoff, xs, ys, i, xi, yi),
-        (PotentialKind::Conic, Some(b)) => row::<_, true>(Conic { xi: xi4, d0 }, b, cutoff, xs, ys, i, xi, yi),
+    let cubic = CubicLog { xi: xi4, d03 };
+    let (quadratic, conic) = (Quadratic { xi: xi4, d0 }, Conic { xi: xi4, d0 });
+    let sums = match (v.kind, v.bump.is_some(), t.is_flat()) {
+        (PotentialKind::CubicLog, false, true) => simd_row::<_, false, false>(p, i, cubic, &v),
+        (PotentialKind::CubicLog, true, true) => simd_row::<_, true, false>(p, i, cubic, &v),
+        (PotentialKind::CubicLog, false, false) => simd_row::<_, false, true>(p, i, cubic, &v),
+        (PotentialKind::CubicLog, true, false) => simd_row::<_, true, true>(p, i, cubic, &v),
+        (PotentialKind::Quadratic, false, true) => simd_row::<_, false, false>(p, i, quadratic, &v),
+        (PotentialKind::Quadratic, true, true) => simd_row::<_, true, false>(p, i, quadratic, &v),
+        (PotentialKind::Quadratic, false, false) => simd_row::<_, false, true>(p, i, quadratic, &v),
+        (PotentialKind::Quadratic, true, false) => simd_row::<_, true, true>(p, i, quadratic, &v),
+        (PotentialKind::Conic, false, true) => simd_row::<_, false, false>(p, i, conic, &v),
+        (PotentialKind::Conic, true, true) => simd_row::<_, true, false>(p, i, conic, &v),
+        (PotentialKind::Conic, false, false) => simd_row::<_, false, true>(p, i, conic, &v),
+        (PotentialKind::Conic, true, false) => simd_row::<_, true, true>(p, i, conic, &v),
         // A leader-link kind only (validation refuses it between vehicles): no fast path.
-        (PotentialKind::Navigation, _) => None,
+        (PotentialKind::Navigation, _, _) => None,
     };
     // A neighbour closer than 1e-9 m (or no fast path): the scalar path, whole.
-    let Some((fx, fy, mut nearest)) = sums else {
+    let Some((fx, fy, nearest, other)) = sums else {
         return interaction_force(p, i, target, leader, |_| Link::Kept);
     };
-    if p.leader_is_body {
-        nearest = nearest.min((p.xs[0] - xi).hypot(p.ys[0] - yi));
+    let mut s = PairSum { force: [fx, fy], nearest, nearest_other_group: other, dropped: 0 };
+    let parent = t.parent[i];
+    // The listed links, which the kernel took for unlinked: add what it left out.
+    for &j in t.listed(i).iter().filter(|&&j| j != 0 && j != parent) {
+        let (gx, gy, _, f) = central(&v, p.xs[j] - p.xs[i], p.ys[j] - p.ys[i], i, j);
+        // The kernel ignored i's own members and kept the repulsive part of the others.
+        if t.parent[j] == i || !(t.unlinked == Unlinked::Repulsive && repulsive_part(f)) {
+            s.force[0] += gx;
+            s.force[1] += gy;
+        }
     }
-    let (gx, gy, _) = central(leader, target[0] - xi, target[1] - yi, i, 0);
-    ([fx + gx, fy + gy], nearest, 0)
+    if parent != 0 && p.leader_is_body {
+        let state = if t.linked(i, 0) { Link::Kept } else { unlinked_state(t.unlinked) };
+        vehicle_term(p, i, 0, &v, state, &mut s);
+    }
+    leader_term(p, i, target, leader, s)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::potential::{Bump, PotentialKind};
+    use crate::scenario::Scenario;
     use rand::{RngExt, SeedableRng};
+
+    fn flat(n: usize, link: LinkParams) -> Topology {
+        Topology::flat(n, link, link)
+    }
+
+    /// A random hierarchy (four colour groups and greens) or a random link graph on `n` robots.
+    fn topology(rng: &mut rand_pcg::Pcg64, n: usize, link: LinkParams, pairs: bool, unlinked: &str) -> Topology {
+        let colours: Vec<Option<u8>> = (0..n)
+            .map(|i| if i == 0 { None } else { [None, Some(0), Some(1), Some(2)][rng.random_range(0..4)] })
+            .collect();
+        let list: Vec<[usize; 2]> = if pairs {
+            (0..2 * n).map(|_| [rng.random_range(0..n), rng.random_range(0..n)]).filter(|[a, b]| a != b).collect()
+        } else {
+            Vec::new()
+        };
+        with_colours(&colours, link, &list, unlinked)
+    }
+
+    /// The topology of robots with map colours `colours` and links `pairs`.
+    fn with_colours(colours: &[Option<u8>], link: LinkParams, pairs: &[[usize; 2]], unlinked: &str) -> Topology {
+        let potential = match link.kind {
+            PotentialKind::Quadratic => "quadratic",
+            PotentialKind::Conic => "conic",
+            _ => "cubic-log",
+        };
+        let bump = link.bump.map_or(String::new(), |b| format!(", bump = {{ a = {}, b = {} }}", b.a, b.b));
+        let l =
+            format!("{{ potential = \"{potential}\", xi = {}, d0 = {}, d1 = {}{bump} }}", link.xi, link.d0, link.d1);
+        let l2 = format!("{{ potential = \"{potential}\", xi = 0.3, d0 = 5.0, d1 = {}{bump} }}", link.d1);
+        let list: Vec<String> = pairs.iter().map(|[a, b]| format!("[{a}, {b}]")).collect();
+        let text = format!(
+            "[world]\nmap = \"m.png\"\n[links]\nunlinked = \"{unlinked}\"\npairs = [{}]\nleader = {l}\nvehicle = {l}\n[[links.levels]]\nleader = {l2}\nvehicle = {l2}\n",
+            list.join(", ")
+        );
+        let scenario = Scenario::from_toml(&text, "t.toml", std::path::Path::new("/"), &[]).expect("valid");
+        Topology::new(&scenario, colours, 1.0).expect("valid topology")
+    }
 
     #[test]
     fn internal_forces_sum_to_zero() {
-        // Without leader link, damping and obstacles the pair forces cancel (Newton III).
+        // Without leader link, damping and obstacles the pair forces cancel (Newton III), for
+        // a team linked all-to-all and for a symmetric link graph with repulsive unlinked pairs.
         let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
         for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
-            let n = 40;
-            let mut xs: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
-            let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
-            xs[7] = xs[3]; // two coincident robots
-            let mut ys = ys;
-            ys[7] = ys[3];
-            let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump: Some(Bump { a: 9.0, b: 12.0 }) };
-            let zero = LinkParams { xi: 0.0, ..link };
-            let p = PairInputs { xs: &xs, ys: &ys, vehicle: link, leader_is_body: false };
-            let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
-            for i in 1..n {
-                let ([fx, fy], _, _) = interaction_force(&p, i, [xs[0], ys[0]], &zero, |_| Link::Kept);
-                assert!(fx.is_finite() && fy.is_finite());
-                sx += fx;
-                sy += fy;
-                scale += fx.abs() + fy.abs();
+            for pairs in [false, true] {
+                let n = 40;
+                let mut xs: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
+                let mut ys: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
+                (xs[7], ys[7]) = (xs[3], ys[3]); // two coincident robots
+                let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump: Some(Bump { a: 9.0, b: 12.0 }) };
+                let zero = LinkParams { xi: 0.0, ..link };
+                let t = if pairs {
+                    let mut t = topology(&mut rng, n, link, true, "repulsive");
+                    t.parent.fill(0);
+                    t.parent_lane.fill(0.0);
+                    t.level.fill(0);
+                    t
+                } else {
+                    flat(n, link)
+                };
+                for fast in [false, true] {
+                    let p = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None };
+                    let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
+                    for i in 1..n {
+                        let s = if fast {
+                            interaction_force_fast(&p, i, [xs[0], ys[0]], &zero)
+                        } else {
+                            interaction_force(&p, i, [xs[0], ys[0]], &zero, |_| Link::Kept)
+                        };
+                        let [fx, fy] = s.force;
+                        assert!(fx.is_finite() && fy.is_finite());
+                        sx += fx;
+                        sy += fy;
+                        scale += fx.abs() + fy.abs();
+                    }
+                    assert!(scale > 1.0, "{kind:?}: forces vanished");
+                    assert!(
+                        sx.abs() <= 1e-12 * scale && sy.abs() <= 1e-12 * scale,
+                        "{kind:?} pairs={pairs} fast={fast}: net ({sx}, {sy}) of {scale}"
+                    );
+                }
             }
-            assert!(scale > 1.0, "{kind:?}: forces vanished");
-            assert!(sx.abs() <= 1e-12 * scale && sy.abs() <= 1e-12 * scale, "{kind:?}: net ({sx}, {sy}) of {scale}");
         }
     }
 
@@ -319,46 +576,75 @@ mod tests {
         (xs, ys)
     }
 
+    /// The sum of the magnitudes of the terms robot i's force adds up (the tolerance's scale).
+    fn scale(xs: &[f64], ys: &[f64], i: usize, t: &Topology, target: [f64; 2], leader: &LinkParams) -> f64 {
+        let r = |x: f64, y: f64| (x - xs[i]).hypot(y - ys[i]);
+        let v = t.links_of(i).vehicle;
+        (0..xs.len()).filter(|&j| j != i).map(|j| v.magnitude(r(xs[j], ys[j])).abs()).sum::<f64>()
+            + leader.magnitude(r(target[0], target[1])).abs()
+    }
+
     #[test]
-    fn simd_kernel_agrees_with_the_scalar_one() {
+    fn simd_kernel_and_neighbour_grid_agree_with_the_scalar_all_pairs_pass() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let mut rows = [0usize; 2]; // [SIMD, scalar fallback]
+        let mut grid = NeighbourGrid::default();
         for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
             for bump in [None, Some(Bump { a: 9.0, b: 12.0 })] {
-                for n in [2, 3, 4, 5, 6, 9, 10, 11, 12, 13, 40, 67] {
-                    for leader_is_body in [false, true] {
-                        let (xs, ys) = random_team(&mut rng, n, 15.0);
+                for n in [2, 3, 4, 5, 6, 9, 10, 11, 12, 13, 40, 67, 150] {
+                    for (shape, leader_is_body) in [(0, false), (0, true), (1, true), (2, false), (3, true)] {
+                        let (xs, ys) = random_team(&mut rng, n, if n > 100 { 60.0 } else { 15.0 });
                         let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
-                        let leader = LinkParams { d0: 5.0, d1: 20.0, ..link };
-                        let p = PairInputs { xs: &xs, ys: &ys, vehicle: link, leader_is_body };
-                        let target = [xs[0] + 0.5, ys[0] - 0.25];
+                        let t = match shape {
+                            0 => flat(n, link),
+                            1 => topology(&mut rng, n, link, false, "repulsive"),
+                            2 => topology(&mut rng, n, link, false, "none"),
+                            _ => topology(&mut rng, n, link, true, "repulsive"),
+                        };
+                        let all = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body, grid: None };
+                        assert!(grid.rebuild(&xs, &ys, &t.lanes(), t.vehicle_reach()) || n < 2);
+                        let gridded = PairInputs { grid: (n >= 2).then_some(&grid), ..all };
                         for i in 1..n {
-                            let scalar = interaction_force(&p, i, target, &leader, |_| Link::Kept);
-                            let fast = interaction_force_kept(&p, i, target, &leader);
+                            let leader = LinkParams { d0: 5.0, d1: 20.0, ..t.links_of(i).leader };
+                            let target = [xs[t.parent[i]] + 0.5, ys[t.parent[i]] - 0.25];
+                            let scalar = interaction_force(&all, i, target, &leader, |_| Link::Kept);
                             let r = |x: f64, y: f64| (x - xs[i]).hypot(y - ys[i]);
-                            // Coincident robots, or closer than the cubic-log floor.
-                            let close = (1..n).any(|j| j != i && r(xs[j], ys[j]) < 1e-9);
+                            // Coincident robots, or closer than the cubic-log floor (the
+                            // leader, which the SIMD loop leaves out, aside).
+                            let close = (1..n).any(|j| j != i && j != t.parent[i] && r(xs[j], ys[j]) < 1e-9);
                             rows[usize::from(close)] += 1;
-                            if close {
-                                assert_eq!(
-                                    fast, scalar,
-                                    "{kind:?} {bump:?} n={n} i={i}: the fallback is the scalar path"
-                                );
-                                continue;
+                            let tol = 1e-12 * scale(&xs, &ys, i, &t, target, &leader);
+                            let what = format!("{kind:?} {bump:?} n={n} shape={shape} i={i}");
+                            for (name, inputs) in [("all pairs", &all), ("grid", &gridded)] {
+                                let fast = interaction_force_fast(inputs, i, target, &leader);
+                                let slow = interaction_force(inputs, i, target, &leader, |_| Link::Kept);
+                                for (path, s) in [("SIMD", fast), ("scalar", slow)] {
+                                    let err =
+                                        (s.force[0] - scalar.force[0]).abs().max((s.force[1] - scalar.force[1]).abs());
+                                    assert!(
+                                        err <= tol,
+                                        "{what} {name} {path}: {:?} vs {:?} (tol {tol})",
+                                        s.force,
+                                        scalar.force
+                                    );
+                                    assert_eq!(s.dropped, 0);
+                                    // Distances within the grid's cells are seen exactly.
+                                    if name == "all pairs" || scalar.nearest <= t.vehicle_reach() {
+                                        assert_eq!(s.nearest, scalar.nearest, "{what} {name} {path}: nearest");
+                                    }
+                                    if t.is_grouped()
+                                        && (name == "all pairs" || scalar.nearest_other_group <= t.vehicle_reach())
+                                    {
+                                        assert_eq!(
+                                            s.nearest_other_group, scalar.nearest_other_group,
+                                            "{what} {name} {path}"
+                                        );
+                                    }
+                                }
+                                if close && name == "all pairs" {
+                                    assert_eq!(fast, scalar, "{what}: the fallback is the scalar path");
+                                }
                             }
-                            // Relative to the sum of the terms' magnitudes.
-                            let scale =
-                                (1..n).filter(|&j| j != i).map(|j| link.magnitude(r(xs[j], ys[j])).abs()).sum::<f64>()
-                                    + leader.magnitude(r(target[0], target[1])).abs();
-                            let err = (fast.0[0] - scalar.0[0]).abs().max((fast.0[1] - scalar.0[1]).abs());
-                            assert!(
-                                err <= 1e-12 * scale,
-                                "{kind:?} {bump:?} n={n} i={i}: {:?} vs {:?} (scale {scale})",
-                                fast.0,
-                                scalar.0
-                            );
-                            assert_eq!(fast.1, scalar.1, "{kind:?} {bump:?} n={n} i={i}: nearest");
-                            assert_eq!((fast.2, scalar.2), (0, 0));
                         }
                     }
                 }
@@ -368,28 +654,25 @@ mod tests {
     }
 
     #[test]
-    fn simd_kernel_forces_sum_to_zero() {
-        // Newton III for the fast path too, coincident robots (the scalar fallback) included.
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(6);
-        for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
-            for bump in [None, Some(Bump { a: 9.0, b: 12.0 })] {
-                let (xs, ys) = random_team(&mut rng, 41, 10.0);
-                let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
-                let zero = LinkParams { xi: 0.0, ..link };
-                let p = PairInputs { xs: &xs, ys: &ys, vehicle: link, leader_is_body: false };
-                let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
-                for i in 1..xs.len() {
-                    let ([fx, fy], _, _) = interaction_force_kept(&p, i, [xs[0], ys[0]], &zero);
-                    assert!(fx.is_finite() && fy.is_finite());
-                    sx += fx;
-                    sy += fy;
-                    scale += fx.abs() + fy.abs();
+    fn unlinked_robots_only_repel() {
+        // Two robots of different groups at 1 m with d0 = 3: repelled; at 6 m: nothing.
+        let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 100.0, bump: None };
+        let zero = LinkParams { xi: 0.0, ..link };
+        for (gap, repels) in [(1.0, true), (6.0, false)] {
+            let (xs, ys) = (vec![-50.0, 0.0, gap], vec![0.0; 3]);
+            for unlinked in [Unlinked::Repulsive, Unlinked::None] {
+                // Robot 1 a green, robot 2 a blue group's leader: different formations.
+                let name = if unlinked == Unlinked::Repulsive { "repulsive" } else { "none" };
+                let t = with_colours(&[None, None, Some(0)], link, &[], name);
+                assert!(!t.linked(1, 2));
+                let p = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None };
+                let f = interaction_force_fast(&p, 1, [xs[0], ys[0]], &zero).force;
+                let g = interaction_force(&p, 1, [xs[0], ys[0]], &zero, |_| Link::Kept).force;
+                if repels && unlinked == Unlinked::Repulsive {
+                    assert!(f[0] < 0.0 && (f[0] - g[0]).abs() < 1e-12, "{f:?} {g:?}");
+                } else {
+                    assert_eq!((f, g), ([0.0; 2], [0.0; 2]), "gap {gap} {unlinked:?}");
                 }
-                assert!(scale > 1.0, "{kind:?}: forces vanished");
-                assert!(
-                    sx.abs() <= 1e-12 * scale && sy.abs() <= 1e-12 * scale,
-                    "{kind:?}: net ({sx}, {sy}) of {scale}"
-                );
             }
         }
     }

@@ -6,10 +6,11 @@ use rand::RngExt;
 use rayon::prelude::*;
 
 use super::Simulation;
-use super::pairs::{PairInputs, interaction_force, interaction_force_kept};
+use super::pairs::{PairInputs, PairSum, interaction_force, interaction_force_fast};
+use crate::metrics::CONTACT_HYSTERESIS;
 use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
-use crate::scenario::{RobotKind, TrackingMode};
+use crate::scenario::{NeighbourSearch, RobotKind, TrackingMode};
 use crate::tracking::{self, Probe};
 use crate::vehicle::{self, DiffState};
 
@@ -65,18 +66,26 @@ impl Simulation {
                     let q = [state.x[i], state.y[i]];
                     let body = &bodies[i];
                     let rp = if i == 0 { p.leader_repulsion } else { p.repulsion };
+                    // A lower bound on the distance from q to any obstacle or the map edge.
+                    let (cx, cy) = world.grid.cell_of(q);
+                    let edge = (q[0] - lo[0]).min(q[1] - lo[1]).min(hi[0] - q[0]).min(hi[1] - q[1]);
+                    let bound = (field.at(cx, cy) - h * std::f64::consts::SQRT_2).min(edge);
                     // World-fixed bearings for holonomic robots, body-fixed for differential.
                     let heading = (body.kind == RobotKind::Differential).then_some(state.heading[i]);
                     *rep = if sonar.is_empty() {
                         [0.0; 2]
+                    } else if (bound - body.radius) * (1.0 - 1e-6) > sonar.range {
+                        // No ray from the boundary can reach an obstacle within range: the
+                        // ring reads nothing, exactly as casting it would (no echo, no noise
+                        // draw), at the cost of one lookup. (The factor covers the field's
+                        // f32 rounding, 6e-8 relative.)
+                        out.fill(f64::INFINITY);
+                        [0.0; 2]
                     } else {
                         sonar.sense(world, q, heading, body.radius, rp, rng, out)
                     };
-                    // A lower bound on the obstacle distance skips the exact query for robots
-                    // that cannot change the clearance metric this step.
-                    let (cx, cy) = world.grid.cell_of(q);
-                    let edge = (q[0] - lo[0]).min(q[1] - lo[1]).min(hi[0] - q[0]).min(hi[1] - q[1]);
-                    let bound = (field.at(cx, cy) - h * std::f64::consts::SQRT_2).min(edge);
+                    // The same bound skips the exact clearance query for robots that cannot
+                    // change the clearance metric this step.
                     *clr =
                         if bound - body.radius >= threshold { f64::INFINITY } else { world.clearance(q) - body.radius };
                 });
@@ -88,44 +97,63 @@ impl Simulation {
         if track.mode != TrackingMode::Off {
             self.track_log.push([self.pair_x[0], self.pair_y[0]]);
         }
+        let use_grid = self.rebuild_neighbours();
         {
             let hv = &self.hp_velocity;
             let xs: &[f64] = &self.pair_x;
             let ys: &[f64] = &self.pair_y;
-            let inputs = PairInputs { xs, ys, vehicle: p.vehicle, leader_is_body: self.leader_is_body };
+            let topology = &*self.topology;
+            let inputs = PairInputs {
+                xs,
+                ys,
+                topology,
+                leader_is_body: self.leader_is_body,
+                grid: use_grid.then_some(&self.neighbours),
+            };
             let (repulsion, bodies, heading) = (&self.repulsion, &self.bodies, &self.state.heading);
             let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);
             let head = [xs[0], ys[0]];
-            let tracking_link = LinkParams { d0: 0.0, xi: p.leader_link.xi * track.gain, ..p.leader_link };
             let nav = self.navigation.as_deref();
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
+                .zip(self.nearest_other_group[1..].par_iter_mut())
                 .zip(self.random_rngs[1..].par_iter_mut())
                 .zip(self.caps[1..].par_iter_mut())
                 .zip(self.dropped[1..].par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_TASK)
-                .for_each(|(k, ((((f, near), rng), cap), dropped))| {
+                .for_each(|(k, (((((f, near), other), rng), cap), dropped))| {
                     let i = k + 1;
-                    let (mut fi, nn, lost, target) = if track.mode == TrackingMode::Off {
-                        let (f, nn, lost) = interaction_force_kept(&inputs, i, head, &p.leader_link);
-                        (f, nn, lost, head)
+                    // A member of a lower formation follows its formation's leader (2.5); the
+                    // track log is the top leader's, so only its own members track it.
+                    let parent = topology.parent[i];
+                    let leader_link = topology.links_of(i).leader;
+                    let (sum, target) = if track.mode == TrackingMode::Off {
+                        let target = [xs[parent], ys[parent]];
+                        (interaction_force_fast(&inputs, i, target, &leader_link), target)
                     } else {
                         let probe =
                             Probe { q: [xs[i], ys[i]], f_rep: repulsion[i], radius: bodies[i].radius, grid, field };
-                        let (target, on_log) = tracking::attraction_point(&track, log, head, &probe, cap);
-                        let link = if on_log { &tracking_link } else { &p.leader_link };
-                        let (f, nn, lost) = interaction_force(&inputs, i, target, link, |j| {
+                        let (target, on_log) = if parent == 0 {
+                            tracking::attraction_point(&track, log, head, &probe, cap)
+                        } else {
+                            ([xs[parent], ys[parent]], false)
+                        };
+                        let tracking_link = LinkParams { d0: 0.0, xi: leader_link.xi * track.gain, ..leader_link };
+                        let link = if on_log { &tracking_link } else { &leader_link };
+                        let sum = interaction_force(&inputs, i, target, link, |j| {
                             tracking::link_state(&track, &probe, [xs[j], ys[j]], bodies[j].radius)
                         });
-                        (f, nn, lost, target)
+                        (sum, target)
                     };
+                    let PairSum { force: mut fi, nearest: nn, nearest_other_group, dropped: lost } = sum;
                     if let Some(nf) = nav {
-                        let g = navigation_pull(nf, &p.leader_link, [xs[i], ys[i]], target);
+                        let g = navigation_pull(nf, &leader_link, [xs[i], ys[i]], target);
                         fi = [fi[0] + g[0], fi[1] + g[1]];
                     }
                     *dropped = lost;
+                    *other = nearest_other_group;
                     let lat = vehicle::lateral_damping(&bodies[i], heading[i], hv[i]);
                     let mut u = [
                         fi[0] + repulsion[i][0] - p.kappa * hv[i][0] + lat[0],
@@ -205,6 +233,31 @@ fn navigation_pull(nf: &NavigationFunction, link: &LinkParams, q: [f64; 2], targ
 }
 
 impl Simulation {
+    /// Rebuilds the neighbour grid when `[sim] neighbours` asks for it or, under `"auto"`,
+    /// when the grid pass is estimated cheaper than all pairs; returns whether the pass
+    /// uses it. The estimate counts pair evaluations: N² for all pairs, the robots in each
+    /// robot's 3 × 3 cells plus a fixed overhead a robot for the grid (its three runs, their
+    /// padded last chunks, the sort). It depends on the state alone, so every entry point
+    /// and thread count makes the same choice.
+    fn rebuild_neighbours(&mut self) -> bool {
+        /// Pair evaluations a robot's grid bookkeeping costs, measured on `benches/step.rs`.
+        const GRID_OVERHEAD: u64 = 16;
+        /// Below this many followers all pairs always win.
+        const MIN_GRID: usize = 64;
+        let mode = self.scenario.sim.neighbours;
+        let followers = self.state.x.len() - 1;
+        if mode == NeighbourSearch::AllPairs || (mode == NeighbourSearch::Auto && followers < MIN_GRID) {
+            return false;
+        }
+        let t = &*self.topology;
+        let reach = t.vehicle_reach().max(self.contact_reach + CONTACT_HYSTERESIS);
+        if !self.neighbours.rebuild(&self.pair_x, &self.pair_y, &t.lanes(), reach) {
+            return false;
+        }
+        let f = followers as u64;
+        mode == NeighbourSearch::Grid || self.neighbours.candidates() + GRID_OVERHEAD * f < f * f
+    }
+
     /// HP positions and velocities of the state at t (2.23, 2.24); also the columns the
     /// pair pass reads.
     fn update_holonomic_points(&mut self) {

@@ -1,0 +1,177 @@
+//! A uniform neighbour grid over the followers, for pair forces with a short cutoff (d1 or
+//! the bump's b, thesis 2.14–2.15; Test 2).
+//!
+//! Cells are at least one cutoff wide, so every robot within the cutoff of robot i lies in
+//! the 3 × 3 cells around i's; in row-major cell order the three cells of one grid row are
+//! contiguous, so the candidates are three runs of a sorted copy of the positions. The grid
+//! is rebuilt every step by a counting sort (stable: within a cell, robots keep their index
+//! order), into buffers that only grow, so steady-state steps do not allocate. The sorted
+//! order depends on the positions alone, hence so does every robot's summation order: the
+//! results are the same on any number of threads.
+
+use std::ops::Range;
+
+/// The most cells per follower: a sparse team gets wider cells instead of an empty grid.
+const CELLS_PER_ROBOT: usize = 4;
+
+/// Followers (rows 1…n) binned by cell, with sorted copies of the columns the pair pass reads.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct NeighbourGrid {
+    cell: f64,
+    origin: [f64; 2],
+    nx: usize,
+    ny: usize,
+    /// Where each cell's run starts in the sorted arrays (`nx·ny + 1` entries).
+    start: Vec<u32>,
+    /// Each follower's cell (index k for row k + 1).
+    cell_of: Vec<u32>,
+    /// Sorted position → row.
+    pub order: Vec<u32>,
+    /// Row → sorted position (entry 0, the leader, unused).
+    pub slot: Vec<u32>,
+    /// Sorted x and y of the followers.
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    /// Sorted copies of the per-robot columns given to [`Self::rebuild`].
+    pub cols: Vec<Vec<f64>>,
+    /// Σ over followers of the robots in their 3 × 3 cells: the grid pass's pair count.
+    candidates: u64,
+}
+
+impl NeighbourGrid {
+    /// Rebins rows 1…n of `xs`, `ys` (and of the columns `cols`, sorted alike) into cells at
+    /// least `reach` wide. Returns false, leaving the grid unusable, when a position is not
+    /// finite or there are no followers.
+    pub fn rebuild(&mut self, xs: &[f64], ys: &[f64], cols: &[&[f64]], reach: f64) -> bool {
+        let n = xs.len();
+        if n < 2 || !(reach.is_finite() && reach > 0.0) {
+            return false;
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (&x, &y) in xs[1..].iter().zip(&ys[1..]) {
+            lo = [lo[0].min(x), lo[1].min(y)];
+            hi = [hi[0].max(x), hi[1].max(y)];
+        }
+        if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
+            return false;
+        }
+        let followers = n - 1;
+        let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
+        let max_cells = (CELLS_PER_ROBOT * followers).max(64) as f64;
+        let mut cell = reach;
+        // Cells along each axis; widen the cells until the grid is no larger than allowed.
+        let dims = |c: f64| ((w / c).floor() + 1.0, (h / c).floor() + 1.0);
+        let (mut fx, mut fy) = dims(cell);
+        while fx * fy > max_cells {
+            cell *= ((fx * fy) / max_cells).sqrt().max(1.01);
+            (fx, fy) = dims(cell);
+        }
+        (self.cell, self.origin, self.nx, self.ny) = (cell, lo, fx as usize, fy as usize);
+        let cells = self.nx * self.ny;
+        self.start.clear();
+        self.start.resize(cells + 1, 0);
+        self.cell_of.clear();
+        for (&x, &y) in xs[1..].iter().zip(&ys[1..]) {
+            let cx = (((x - lo[0]) / cell) as usize).min(self.nx - 1);
+            let cy = (((y - lo[1]) / cell) as usize).min(self.ny - 1);
+            let c = cy * self.nx + cx;
+            self.cell_of.push(c as u32);
+            self.start[c + 1] += 1;
+        }
+        for c in 0..cells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.cols.resize(cols.len(), Vec::new());
+        for v in [&mut self.xs, &mut self.ys].into_iter().chain(self.cols.iter_mut()) {
+            v.resize(followers, 0.0);
+        }
+        self.order.resize(followers, 0);
+        self.slot.resize(n, 0);
+        // Stable placement, `start[c]` serving as cell c's write cursor; after it, `start[c]`
+        // holds the end of cell c, so the starts are shifted back by one cell.
+        for k in 0..followers {
+            let c = self.cell_of[k] as usize;
+            let s = self.start[c] as usize;
+            self.start[c] += 1;
+            let row = k + 1;
+            (self.xs[s], self.ys[s]) = (xs[row], ys[row]);
+            for (sorted, col) in self.cols.iter_mut().zip(cols) {
+                sorted[s] = col[row];
+            }
+            self.order[s] = row as u32;
+            self.slot[row] = s as u32;
+        }
+        for c in (1..=cells).rev() {
+            self.start[c] = self.start[c - 1];
+        }
+        self.start[0] = 0;
+        self.candidates = 0;
+        for row in 1..n {
+            self.candidates += self.runs(row).iter().map(|r| r.len() as u64).sum::<u64>();
+        }
+        true
+    }
+
+    /// The three runs of sorted positions that cover the 3 × 3 cells around row `i` (≥ 1).
+    #[inline]
+    pub fn runs(&self, i: usize) -> [Range<usize>; 3] {
+        let c = self.cell_of[i - 1] as usize;
+        let (cx, cy) = (c % self.nx, c / self.nx);
+        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
+        let run = |gy: usize| {
+            let row = gy * self.nx;
+            self.start[row + x0] as usize..self.start[row + x1 + 1] as usize
+        };
+        [if cy > 0 { run(cy - 1) } else { 0..0 }, run(cy), if cy + 1 < self.ny { run(cy + 1) } else { 0..0 }]
+    }
+
+    /// Pairs the grid pass examines (each robot's 3 × 3 neighbourhood, itself included).
+    pub fn candidates(&self) -> u64 {
+        self.candidates
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_runs_hold_every_robot_within_reach_exactly_once() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let mut grid = NeighbourGrid::default();
+        for (n, spread, reach) in [(2, 1.0, 0.5), (50, 10.0, 2.0), (400, 30.0, 3.0), (300, 1000.0, 1.0)] {
+            let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+            let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+            let zeros = vec![0.0; n];
+            assert!(grid.rebuild(&xs, &ys, &[&zeros], reach));
+            let mut total = 0;
+            for i in 1..n {
+                let mut seen: Vec<usize> = grid.runs(i).into_iter().flatten().map(|s| grid.order[s] as usize).collect();
+                total += seen.len();
+                seen.sort_unstable();
+                let len = seen.len();
+                seen.dedup();
+                assert_eq!(seen.len(), len, "a robot listed twice");
+                assert!(seen.contains(&i));
+                for j in 1..n {
+                    if (xs[j] - xs[i]).hypot(ys[j] - ys[i]) <= reach {
+                        assert!(seen.contains(&j), "n={n}: {j} within reach of {i} but not a candidate");
+                    }
+                }
+                assert_eq!(grid.xs[grid.slot[i] as usize], xs[i]);
+            }
+            assert_eq!(grid.candidates(), total as u64);
+        }
+        assert!(!grid.rebuild(&[0.0, f64::NAN], &[0.0, 0.0], &[], 1.0));
+    }
+
+    #[test]
+    fn a_sparse_team_gets_wider_cells_not_a_huge_grid() {
+        let mut grid = NeighbourGrid::default();
+        let xs = [0.0, 0.0, 1e7, -1e7];
+        let ys = [0.0, 0.0, 1e7, 5.0];
+        assert!(grid.rebuild(&xs, &ys, &[], 1.0));
+        assert!(grid.nx * grid.ny <= 64, "{} × {}", grid.nx, grid.ny);
+    }
+}
