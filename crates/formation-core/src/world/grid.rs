@@ -51,6 +51,11 @@ pub struct OccupancyGrid {
     resolution: f64,
     origin: [f64; 2],
     occupied: Vec<bool>,
+    /// The same occupancy as bytes (1 = occupied) with a one-cell occupied border, row-major,
+    /// `(width + 2) × (height + 2)`: cell `(cx, cy)` is at `(cy + 1)·(width + 2) + cx + 1`.
+    /// The ray traversal steps through it by index and needs no bounds test: the border
+    /// stops every ray that starts inside.
+    padded: Vec<u8>,
     counts: CellCounts,
 }
 
@@ -58,7 +63,7 @@ impl OccupancyGrid {
     /// Applies the unknown policy to a loaded map.
     pub fn from_raw(raw: RawGrid, unknown_is_obstacle: bool) -> Self {
         let mut counts = CellCounts::default();
-        let occupied = raw
+        let occupied: Vec<bool> = raw
             .cells
             .iter()
             .map(|c| match c {
@@ -76,7 +81,16 @@ impl OccupancyGrid {
                 }
             })
             .collect();
-        Self { width: raw.width, height: raw.height, resolution: raw.resolution, origin: raw.origin, occupied, counts }
+        let padded = pad(raw.width, raw.height, &occupied);
+        Self {
+            width: raw.width,
+            height: raw.height,
+            resolution: raw.resolution,
+            origin: raw.origin,
+            occupied,
+            padded,
+            counts,
+        }
     }
 
     /// A grid of the given size with every cell free.
@@ -125,6 +139,7 @@ impl OccupancyGrid {
     /// Marks cell `(cx, cy)` (inside the grid) occupied or free.
     pub fn set_occupied(&mut self, cx: usize, cy: usize, occupied: bool) {
         self.occupied[cy * self.width + cx] = occupied;
+        self.padded[(cy + 1) * (self.width + 2) + cx + 1] = u8::from(occupied);
     }
 
     /// The cell holding world point `p`, possibly outside the grid.
@@ -145,6 +160,14 @@ impl OccupancyGrid {
     /// Row-major occupancy, row 0 at the bottom.
     pub fn cells(&self) -> &[bool] {
         &self.occupied
+    }
+
+    /// Occupancy as bytes (1 = occupied) with a one-cell occupied border: rows of
+    /// `width + 2` bytes, `height + 2` of them, cell `(cx, cy)` at
+    /// `(cy + 1)·(width + 2) + cx + 1`.
+    #[inline]
+    pub fn padded_cells(&self) -> &[u8] {
+        &self.padded
     }
 
     /// Exact distance (m) from `p` to the nearest occupied cell or the grid's edge,
@@ -183,6 +206,18 @@ impl OccupancyGrid {
     }
 }
 
+/// The occupancy of a `width × height` grid as bytes with a one-cell occupied border.
+fn pad(width: usize, height: usize, occupied: &[bool]) -> Vec<u8> {
+    let stride = width + 2;
+    let mut out = vec![1u8; stride * (height + 2)];
+    for (row, cells) in out[stride..].chunks_exact_mut(stride).zip(occupied.chunks_exact(width.max(1))).take(height) {
+        for (b, &o) in row[1..=width].iter_mut().zip(cells) {
+            *b = u8::from(o);
+        }
+    }
+    out
+}
+
 /// Distance along one axis from coordinate `x` to the interval `[lo, lo + h]`.
 #[inline]
 fn axis_gap(x: f64, lo: f64, h: f64) -> f64 {
@@ -212,6 +247,22 @@ mod tests {
         assert_eq!(g.cell_of([-1.0, 2.0]), (0, 0));
         assert_eq!(g.cell_of([-1.01, 2.0]), (-1, 0));
         assert!(g.is_occupied(-1, 0) && g.is_occupied(0, 10) && !g.is_occupied(0, 0));
+    }
+
+    #[test]
+    fn padded_cells_mirror_the_grid_with_an_occupied_border() {
+        let mut g = grid_with(&[(3, 4), (19, 9), (0, 0)]);
+        g.set_occupied(3, 4, false);
+        g.set_occupied(7, 2, true);
+        let p = g.padded_cells();
+        assert_eq!(p.len(), 22 * 12);
+        for cy in -1..=10 {
+            for cx in -1..=20 {
+                let b = p[((cy + 1) * 22 + cx + 1) as usize];
+                assert_eq!(b == 1, g.is_occupied(cx, cy), "({cx}, {cy})");
+                assert!(b <= 1);
+            }
+        }
     }
 
     #[test]

@@ -20,8 +20,62 @@ pub enum Caster {
 
 /// Distance along the unit direction `dir` from `origin` to the first occupied cell or the
 /// grid's edge, if it is at most `max` metres; 0 when `origin` is itself inside one.
+///
+/// The same traversal as [`traverse`] with `stop` = [`OccupancyGrid::is_occupied`], and the
+/// same bits, written for speed: the cell is an index into the grid's bordered byte array
+/// ([`OccupancyGrid::padded_cells`]) that moves by ±1 or ± a row, so no cell is bounds
+/// tested (the border stops the ray), and the next boundary's index is kept as an `f64`
+/// that moves by ±1 (exact), so no integer is converted in the loop.
 pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64) -> Option<f64> {
-    traverse(grid.resolution(), grid.origin(), origin, dir, max, |cx, cy| grid.is_occupied(cx, cy))
+    let h = grid.resolution();
+    let go = grid.origin();
+    let (px, py) = (origin[0] - go[0], origin[1] - go[1]);
+    let (cx, cy) = ((px / h).floor() as i64, (py / h).floor() as i64);
+    if grid.is_occupied(cx, cy) {
+        return Some(0.0);
+    }
+    // (cx, cy) is inside the grid: both are in 0..width, 0..height.
+    let cells = grid.padded_cells();
+    let row = grid.width() + 2;
+    let mut at = (cy as usize + 1) * row + cx as usize + 1;
+    let (up_x, up_y) = (dir[0] > 0.0, dir[1] > 0.0);
+    let step_x: isize = if up_x { 1 } else { -1 };
+    let step_y: isize = if up_y { row as isize } else { -(row as isize) };
+    let (db_x, db_y) = (if up_x { 1.0 } else { -1.0 }, if up_y { 1.0 } else { -1.0 });
+    // Index of the next x (y) boundary, as `traverse`'s `c + i64::from(step > 0)`.
+    let mut bx = (cx + i64::from(up_x)) as f64;
+    let mut by = (cy + i64::from(up_y)) as f64;
+    let (inv_x, inv_y) = (1.0 / dir[0], 1.0 / dir[1]);
+    // An axis the ray does not move along is never crossed: its time stays infinite, and
+    // `tx < ty` never picks it, so the loop below needs no test for it.
+    // (Unless neither moves, which a unit `dir` cannot do: then `traverse` answers.)
+    if dir[0] == 0.0 && dir[1] == 0.0 {
+        return traverse(h, go, origin, dir, max, |cx, cy| grid.is_occupied(cx, cy));
+    }
+    let mut tx = if dir[0] == 0.0 { f64::INFINITY } else { (bx * h - px) * inv_x };
+    let mut ty = if dir[1] == 0.0 { f64::INFINITY } else { (by * h - py) * inv_y };
+    loop {
+        let t = if tx < ty {
+            at = at.wrapping_add_signed(step_x);
+            let t = tx;
+            bx += db_x;
+            tx = (bx * h - px) * inv_x;
+            t
+        } else {
+            at = at.wrapping_add_signed(step_y);
+            let t = ty;
+            by += db_y;
+            ty = (by * h - py) * inv_y;
+            t
+        };
+        if t > max {
+            return None;
+        }
+        // Off the array only if the border failed to stop the ray: treat it as occupied.
+        if cells.get(at).is_none_or(|&c| c != 0) {
+            return Some(t.max(0.0));
+        }
+    }
 }
 
 /// Amanatides–Woo traversal of the cells of spacing `h` (grid corner at `grid_origin`)
@@ -129,6 +183,47 @@ mod tests {
         let d = cast_dda(&g, [2.25, 0.0], [-1.0, 0.0], 10.0).unwrap();
         assert!((d - 1.25).abs() < 1e-9);
         assert_eq!(cast_dda(&g, [5.05, 0.0], [1.0, 0.0], 10.0), Some(0.0));
+    }
+
+    /// `cast_dda` is `traverse` with `is_occupied`, bit for bit: random rays from inside and
+    /// outside the grid, axis-aligned and diagonal ones, rays from cell corners and edges.
+    #[test]
+    fn dda_is_the_reference_traversal_bit_for_bit() {
+        let g = room();
+        let reference = |o: [f64; 2], d: [f64; 2], max: f64| {
+            traverse(g.resolution(), g.origin(), o, d, max, |cx, cy| g.is_occupied(cx, cy))
+        };
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let dirs: Vec<[f64; 2]> = (0..16).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_8).map(|a: f64| [a.cos(), a.sin()]).collect();
+        let exact = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.0, -0.0], [-0.0, 1.0]];
+        for i in 0..40_000 {
+            let o = match i % 4 {
+                // Anywhere, also outside the grid (x in [1, 7], y in [-2, 2]).
+                0 => [rng.random_range(0.5..7.5), rng.random_range(-2.5..2.5)],
+                // On a cell corner or edge.
+                1 => [1.0 + 0.1 * f64::from(rng.random_range(0..60)), -2.0 + 0.1 * f64::from(rng.random_range(0..40))],
+                2 => [1.0 + 0.1 * f64::from(rng.random_range(0..60)), rng.random_range(-2.0..2.0)],
+                _ => [rng.random_range(1.0..7.0), rng.random_range(-2.0..2.0)],
+            };
+            let d = match i % 3 {
+                0 => dirs[rng.random_range(0..dirs.len())],
+                1 => exact[rng.random_range(0..exact.len())],
+                _ => {
+                    let a: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+                    [a.cos(), a.sin()]
+                }
+            };
+            let max = if i % 7 == 0 { f64::INFINITY } else { rng.random_range(0.0..8.0) };
+            let (a, b) = (cast_dda(&g, o, d, max), reference(o, d, max));
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "origin {o:?} dir {d:?} max {max}: {a:?} {b:?}");
+        }
+        // Not unit directions: zero (the ray runs to the edge along y without moving), NaN.
+        for d in [[0.0, 0.0], [-0.0, 0.0], [f64::NAN, 1.0], [0.0, f64::NAN], [f64::NAN, f64::NAN]] {
+            for max in [0.5, f64::INFINITY] {
+                let (a, b) = (cast_dda(&g, [3.05, 0.05], d, max), reference([3.05, 0.05], d, max));
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "dir {d:?} max {max}");
+            }
+        }
     }
 
     #[test]
