@@ -30,14 +30,18 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
     let h = grid.resolution();
     let go = grid.origin();
     let (px, py) = (origin[0] - go[0], origin[1] - go[1]);
-    let (cx, cy) = ((px / h).floor() as i64, (py / h).floor() as i64);
-    if grid.is_occupied(cx, cy) {
+    let (cx, cy) = (floor_i64(px / h), floor_i64(py / h));
+    // Outside the grid, or in an occupied cell (read from the bordered bytes, the only
+    // occupancy the ray touches: the rows it crosses are then in cache for the loop).
+    if cx < 0 || cy < 0 || cx >= grid.width() as i64 || cy >= grid.height() as i64 {
         return Some(0.0);
     }
-    // (cx, cy) is inside the grid: both are in 0..width, 0..height.
     let cells = grid.padded_cells();
     let row = grid.width() + 2;
     let mut at = (cy as usize + 1) * row + cx as usize + 1;
+    if cells.get(at).is_none_or(|&c| c != 0) {
+        return Some(0.0);
+    }
     let (up_x, up_y) = (dir[0] > 0.0, dir[1] > 0.0);
     let step_x: isize = if up_x { 1 } else { -1 };
     let step_y: isize = if up_y { row as isize } else { -(row as isize) };
@@ -54,6 +58,25 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
     }
     let mut tx = if dir[0] == 0.0 { f64::INFINITY } else { (bx * h - px) * inv_x };
     let mut ty = if dir[1] == 0.0 { f64::INFINITY } else { (by * h - py) * inv_y };
+    // A ray that cannot cross a boundary of the other axis within range (every ray along an
+    // axis, and bearings of ±90° whose cosine is 6e-17) visits a run of one row or column:
+    // scan it for the first occupied cell, then time that cell's boundary as the loop would.
+    if ty > max && tx <= max && inv_x.is_finite() {
+        let col = cx as usize + 1;
+        let room = if up_x { row - 1 - col } else { col };
+        let run = Run { at, step: step_x, room, b: bx, db: db_x, p: px, inv: inv_x, dir: dir[0] };
+        if let Some(hit) = run.scan(cells, h, max) {
+            return hit;
+        }
+    }
+    if tx > max && ty <= max && inv_y.is_finite() {
+        let line = cy as usize + 1;
+        let room = if up_y { grid.height() + 1 - line } else { line };
+        let run = Run { at, step: step_y, room, b: by, db: db_y, p: py, inv: inv_y, dir: dir[1] };
+        if let Some(hit) = run.scan(cells, h, max) {
+            return hit;
+        }
+    }
     loop {
         let t = if tx < ty {
             at = at.wrapping_add_signed(step_x);
@@ -75,6 +98,94 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
         if cells.get(at).is_none_or(|&c| c != 0) {
             return Some(t.max(0.0));
         }
+    }
+}
+
+/// `x.floor() as i64` (saturating, NaN to 0) without a call to libm's `floor`.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x { t.saturating_sub(1) } else { t }
+}
+
+/// A ray that crosses boundaries of one axis only, within range: from cell index `at` it
+/// steps by `step` through the bordered byte grid, the k-th step (k ≥ 1) at time
+/// `((b + (k − 1)·db)·h − p)·inv`, the value `cast_dda`'s loop computes for it; `room`
+/// steps reach the border.
+struct Run {
+    at: usize,
+    step: isize,
+    room: usize,
+    b: f64,
+    db: f64,
+    p: f64,
+    inv: f64,
+    dir: f64,
+}
+
+impl Run {
+    /// Time of step `k` (≥ 1), non-decreasing in k (each operation rounds monotonically).
+    #[inline]
+    fn time(&self, k: usize, h: f64) -> f64 {
+        ((self.b + (k - 1) as f64 * self.db) * h - self.p) * self.inv
+    }
+
+    /// `cast_dda`'s answer, or `None` when the scan cannot decide and the loop must: the
+    /// first occupied cell within the steps that range allows (times are monotone, so the
+    /// loop returns at that cell, or `None` if its time is beyond `max`).
+    #[inline]
+    fn scan(&self, cells: &[u8], h: f64, max: f64) -> Option<Option<f64>> {
+        // Enough steps to pass `max` (checked below), at most to the border.
+        let reach = ((max * self.dir.abs() / h) as usize).saturating_add(2).min(self.room);
+        match first_occupied(cells, self.at, self.step, reach) {
+            Some(k) => {
+                let t = self.time(k, h);
+                Some(if t > max { None } else { Some(t.max(0.0)) })
+            }
+            None if reach < self.room && self.time(reach + 1, h) > max => Some(None),
+            None => None,
+        }
+    }
+}
+
+/// Steps (1 ..= `room`) from index `at` by `step` to the first nonzero byte of `cells`;
+/// `None` if there is none in reach. Runs along a row read 8 bytes at a time.
+#[inline]
+fn first_occupied(cells: &[u8], at: usize, step: isize, room: usize) -> Option<usize> {
+    if step == 1 {
+        let run = cells.get(at + 1..=at.checked_add(room)?)?;
+        let mut words = run.chunks_exact(8);
+        let mut k = 0;
+        for w in words.by_ref() {
+            let v = u64::from_le_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]);
+            if v != 0 {
+                return Some(k + v.trailing_zeros() as usize / 8 + 1);
+            }
+            k += 8;
+        }
+        words.remainder().iter().position(|&c| c != 0).map(|j| k + j + 1)
+    } else if step == -1 {
+        let run = cells.get(at.checked_sub(room)?..at)?;
+        let mut words = run.rchunks_exact(8);
+        let mut k = 0;
+        for w in words.by_ref() {
+            let v = u64::from_be_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]);
+            if v != 0 {
+                return Some(k + v.trailing_zeros() as usize / 8 + 1);
+            }
+            k += 8;
+        }
+        let rest = words.remainder();
+        rest.iter().rposition(|&c| c != 0).map(|j| k + rest.len() - j)
+    } else {
+        let mut i = at;
+        for k in 1..=room {
+            i = i.wrapping_add_signed(step);
+            if *cells.get(i)? != 0 {
+                return Some(k);
+            }
+        }
+        None
     }
 }
 
