@@ -2,6 +2,10 @@
 //! a 0.1 m grid, one thread.
 //!
 //! * `sonar/dda/N`: [`cast_dda`] over the N × 8 rays (origins on the robots' boundaries).
+//! * `sonar/reference/N`: the same rays through [`traverse`] with `is_occupied`, which was
+//!   `cast_dda` before issue 9 (the same answers, bit for bit).
+//! * `sonar/table/N`: the same rays read from a per-cell table of distances from cell
+//!   centres (approximate; measured, not used by the library: see `Table`).
 //! * `sonar/sense/N`: [`SonarParams::sense`] for every robot (the ring, repulsion; no noise).
 //! * `sonar/sense-turned/N`: the same ring turned by each robot's heading (differential
 //!   robots), so bearings are not the 8 world-fixed ones.
@@ -96,6 +100,62 @@ fn rays(ps: &[[f64; 2]], headings: Option<&[f64]>) -> Vec<([f64; 2], [f64; 2])> 
     out
 }
 
+/// The approximate alternative for world-fixed bearings, measured and not used: for every
+/// cell and bearing, the distance from the cell's centre to the first hit (f32, `INFINITY`
+/// beyond range + a cell), so a reading is one load corrected by the origin's offset from
+/// the centre along the ray. Not exact: a diagonal ray from another point of the cell
+/// crosses other cells, so it can pass a corner the centre's ray hits, or the reverse.
+struct Table {
+    dirs: Vec<[f64; 2]>,
+    dist: Vec<f32>,
+}
+
+impl Table {
+    fn new(grid: &OccupancyGrid) -> Self {
+        let dirs: Vec<[f64; 2]> = BEARINGS.iter().map(|b| [b.to_radians().cos(), b.to_radians().sin()]).collect();
+        let mut dist = Vec::with_capacity(SIDE * SIDE * dirs.len());
+        for cy in 0..SIDE as i64 {
+            for cx in 0..SIDE as i64 {
+                let c = grid.cell_center(cx, cy);
+                for d in &dirs {
+                    dist.push(cast_dda(grid, c, *d, RANGE + 2.0 * H).map_or(f32::INFINITY, |t| t as f32));
+                }
+            }
+        }
+        Self { dirs, dist }
+    }
+
+    /// Bearing `k`'s reading from `o`, as `cast_dda(grid, o, dirs[k], RANGE)` approximately.
+    #[inline]
+    fn read(&self, grid: &OccupancyGrid, o: [f64; 2], k: usize) -> Option<f64> {
+        let (cx, cy) = grid.cell_of(o);
+        if grid.is_occupied(cx, cy) {
+            return Some(0.0);
+        }
+        let c = grid.cell_center(cx, cy);
+        let d = self.dirs[k];
+        let t = f64::from(self.dist[(cy as usize * SIDE + cx as usize) * self.dirs.len() + k])
+            - ((o[0] - c[0]) * d[0] + (o[1] - c[1]) * d[1]);
+        (t <= RANGE).then_some(t.max(0.0))
+    }
+}
+
+/// Seconds for `cast` over all `rays`, the best of 50 batches (the figure the fewest
+/// preemptions inflate; criterion's medians are the headline).
+fn best_batch(rays: &[([f64; 2], [f64; 2])], cast: impl Fn([f64; 2], [f64; 2]) -> Option<f64>) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..50 {
+        let t = Instant::now();
+        let mut s = 0.0;
+        for &(o, d) in rays {
+            s += cast(black_box(o), d).unwrap_or(0.0);
+        }
+        black_box(s);
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    best
+}
+
 /// Cells visited (occupancy reads, start and hit cell included) by all `rays`, and hits;
 /// panics unless `cast_dda` gives the same bits as the counting traversal for every ray.
 fn count_cells(grid: &OccupancyGrid, rays: &[([f64; 2], [f64; 2])]) -> (u64, usize) {
@@ -112,12 +172,13 @@ fn count_cells(grid: &OccupancyGrid, rays: &[([f64; 2], [f64; 2])]) -> (u64, usi
     (cells, hits)
 }
 
-/// The core clock (GHz), best of 5, from two chains of dependent f64 operations whose
-/// latency is 3 cycles on Zen 1 (`addsd`, `mulsd`; the compiler may not reassociate them).
+/// The core clock (GHz) from chains of dependent f64 additions (3 cycles each on Zen 1) and
+/// multiplications (4 cycles), which the compiler may not reassociate: the best of 400
+/// runs of 0.2 ms, so that a run the other processes did not preempt is among them.
 fn clock_ghz() -> (f64, f64) {
-    let n = black_box(200_000_000u64);
+    let n = black_box(200_000u64);
     let (mut add, mut mul) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..5 {
+    for _ in 0..400 {
         let (k, mut x) = (black_box(1e-9f64), black_box(1.0f64));
         let t = Instant::now();
         for _ in 0..n {
@@ -133,7 +194,7 @@ fn clock_ghz() -> (f64, f64) {
         black_box(x);
         mul = mul.min(t.elapsed().as_secs_f64());
     }
-    (3.0 * n as f64 / add / 1e9, 3.0 * n as f64 / mul / 1e9)
+    (3.0 * n as f64 / add / 1e9, 4.0 * n as f64 / mul / 1e9)
 }
 
 fn sonar(c: &mut Criterion) {
@@ -148,23 +209,71 @@ fn sonar(c: &mut Criterion) {
     );
     let ring = SonarParams::new(&BEARINGS, RANGE, 0.0);
     let rep = Repulsion { eta: 40.0, dl: 2.0 };
+    let table = Table::new(grid);
     let mut group = c.benchmark_group("sonar");
     group.sample_size(30);
     for n in [1024, 4096] {
         let ps = robots(grid, n);
         let mut hrng = Pcg64::seed_from_u64(2);
-        let headings: Vec<f64> = (0..n).map(|_| hrng.random_range(-std::f64::consts::PI..std::f64::consts::PI)).collect();
+        let headings: Vec<f64> =
+            (0..n).map(|_| hrng.random_range(-std::f64::consts::PI..std::f64::consts::PI)).collect();
         let rays = rays(&ps, None);
         for (what, rs) in [("world-fixed", &rays), ("turned", &self::rays(&ps, Some(&headings)))] {
             let (cells, hits) = count_cells(grid, rs);
+            let per_cell = |secs: f64| secs * ghz_add * 1e9 / cells as f64;
+            let fast = best_batch(rs, |o, d| cast_dda(grid, o, d, RANGE));
+            let before =
+                best_batch(rs, |o, d| traverse(H, grid.origin(), o, d, RANGE, |cx, cy| grid.is_occupied(cx, cy)));
             eprintln!(
-                "sonar/{n} {what}: {} rays, {hits} hits ({:.1} %), {cells} cells, {:.2} cells a ray",
+                "sonar/{n} {what}: {} rays, {hits} hits ({:.1} %), {cells} cells, {:.2} cells a ray; best of 50: \
+                 cast_dda {:.1} ns a ray, {:.2} cycles a cell at {ghz_add:.2} GHz; reference {:.1} ns, {:.2} cycles",
                 rs.len(),
                 100.0 * hits as f64 / rs.len() as f64,
-                cells as f64 / rs.len() as f64
+                cells as f64 / rs.len() as f64,
+                fast * 1e9 / rs.len() as f64,
+                per_cell(fast),
+                before * 1e9 / rs.len() as f64,
+                per_cell(before),
             );
         }
+        let (mut wrong, mut cm, mut worst) = (0, 0, 0.0f64);
+        for (i, &(o, d)) in rays.iter().enumerate() {
+            match (table.read(grid, o, i % BEARINGS.len()), cast_dda(grid, o, d, RANGE)) {
+                (Some(a), Some(b)) if (a - b).abs() <= 1e-6 => {}
+                (Some(a), Some(b)) => {
+                    wrong += 1;
+                    cm += usize::from((a - b).abs() > 0.01);
+                    worst = worst.max((a - b).abs());
+                }
+                (None, None) => {}
+                _ => wrong += 1,
+            }
+        }
+        eprintln!(
+            "sonar/{n} table: {wrong} of {} readings off by more than 1e-6 m or a hit against a miss, \
+             {cm} hits off by more than 1 cm (largest error between two hits {worst:.3} m)",
+            rays.len()
+        );
         group.throughput(Throughput::Elements(rays.len() as u64));
+        group.bench_with_input(BenchmarkId::new("reference", n), &rays, |b, rays| {
+            b.iter(|| {
+                let mut s = 0.0;
+                for &(o, d) in rays {
+                    let t = traverse(H, grid.origin(), black_box(o), d, RANGE, |cx, cy| grid.is_occupied(cx, cy));
+                    s += t.unwrap_or(0.0);
+                }
+                s
+            })
+        });
+        group.bench_with_input(BenchmarkId::new("table", n), &rays, |b, rays| {
+            b.iter(|| {
+                let mut s = 0.0;
+                for (i, &(o, _)) in rays.iter().enumerate() {
+                    s += table.read(grid, black_box(o), i % BEARINGS.len()).unwrap_or(0.0);
+                }
+                s
+            })
+        });
         group.bench_with_input(BenchmarkId::new("dda", n), &rays, |b, rays| {
             b.iter(|| {
                 let mut s = 0.0;

@@ -305,7 +305,8 @@ mod tests {
             traverse(g.resolution(), g.origin(), o, d, max, |cx, cy| g.is_occupied(cx, cy))
         };
         let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
-        let dirs: Vec<[f64; 2]> = (0..16).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_8).map(|a: f64| [a.cos(), a.sin()]).collect();
+        let dirs: Vec<[f64; 2]> =
+            (0..16).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_8).map(|a: f64| [a.cos(), a.sin()]).collect();
         let exact = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.0, -0.0], [-0.0, 1.0]];
         for i in 0..40_000 {
             let o = match i % 4 {
