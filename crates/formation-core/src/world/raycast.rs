@@ -20,8 +20,173 @@ pub enum Caster {
 
 /// Distance along the unit direction `dir` from `origin` to the first occupied cell or the
 /// grid's edge, if it is at most `max` metres; 0 when `origin` is itself inside one.
+///
+/// The same traversal as [`traverse`] with `stop` = [`OccupancyGrid::is_occupied`], and the
+/// same bits, written for speed: the cell is an index into the grid's bordered byte array
+/// ([`OccupancyGrid::padded_cells`]) that moves by ±1 or ± a row, so no cell is bounds
+/// tested (the border stops the ray), and the next boundary's index is kept as an `f64`
+/// that moves by ±1 (exact), so no integer is converted in the loop.
 pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64) -> Option<f64> {
-    traverse(grid.resolution(), grid.origin(), origin, dir, max, |cx, cy| grid.is_occupied(cx, cy))
+    let h = grid.resolution();
+    let go = grid.origin();
+    let (px, py) = (origin[0] - go[0], origin[1] - go[1]);
+    let (cx, cy) = (floor_i64(px / h), floor_i64(py / h));
+    // Outside the grid, or in an occupied cell (read from the bordered bytes, the only
+    // occupancy the ray touches: the rows it crosses are then in cache for the loop).
+    if cx < 0 || cy < 0 || cx >= grid.width() as i64 || cy >= grid.height() as i64 {
+        return Some(0.0);
+    }
+    let cells = grid.padded_cells();
+    let row = grid.width() + 2;
+    let mut at = (cy as usize + 1) * row + cx as usize + 1;
+    if cells.get(at).is_none_or(|&c| c != 0) {
+        return Some(0.0);
+    }
+    let (up_x, up_y) = (dir[0] > 0.0, dir[1] > 0.0);
+    let step_x: isize = if up_x { 1 } else { -1 };
+    let step_y: isize = if up_y { row as isize } else { -(row as isize) };
+    let (db_x, db_y) = (if up_x { 1.0 } else { -1.0 }, if up_y { 1.0 } else { -1.0 });
+    // Index of the next x (y) boundary, as `traverse`'s `c + i64::from(step > 0)`.
+    let mut bx = (cx + i64::from(up_x)) as f64;
+    let mut by = (cy + i64::from(up_y)) as f64;
+    let (inv_x, inv_y) = (1.0 / dir[0], 1.0 / dir[1]);
+    // An axis the ray does not move along is never crossed: its time stays infinite, and
+    // `tx < ty` never picks it, so the loop below needs no test for it.
+    // (Unless neither moves, which a unit `dir` cannot do: then `traverse` answers.)
+    if dir[0] == 0.0 && dir[1] == 0.0 {
+        return traverse(h, go, origin, dir, max, |cx, cy| grid.is_occupied(cx, cy));
+    }
+    let mut tx = if dir[0] == 0.0 { f64::INFINITY } else { (bx * h - px) * inv_x };
+    let mut ty = if dir[1] == 0.0 { f64::INFINITY } else { (by * h - py) * inv_y };
+    // A ray that cannot cross a boundary of the other axis within range (every ray along an
+    // axis, and bearings of ±90° whose cosine is 6e-17) visits a run of one row or column:
+    // scan it for the first occupied cell, then time that cell's boundary as the loop would.
+    if ty > max && tx <= max && inv_x.is_finite() {
+        let col = cx as usize + 1;
+        let room = if up_x { row - 1 - col } else { col };
+        let run = Run { at, step: step_x, room, b: bx, db: db_x, p: px, inv: inv_x, dir: dir[0] };
+        if let Some(hit) = run.scan(cells, h, max) {
+            return hit;
+        }
+    }
+    if tx > max && ty <= max && inv_y.is_finite() {
+        let line = cy as usize + 1;
+        let room = if up_y { grid.height() + 1 - line } else { line };
+        let run = Run { at, step: step_y, room, b: by, db: db_y, p: py, inv: inv_y, dir: dir[1] };
+        if let Some(hit) = run.scan(cells, h, max) {
+            return hit;
+        }
+    }
+    loop {
+        let t = if tx < ty {
+            at = at.wrapping_add_signed(step_x);
+            let t = tx;
+            bx += db_x;
+            tx = (bx * h - px) * inv_x;
+            t
+        } else {
+            at = at.wrapping_add_signed(step_y);
+            let t = ty;
+            by += db_y;
+            ty = (by * h - py) * inv_y;
+            t
+        };
+        if t > max {
+            return None;
+        }
+        // Off the array only if the border failed to stop the ray: treat it as occupied.
+        if cells.get(at).is_none_or(|&c| c != 0) {
+            return Some(t.max(0.0));
+        }
+    }
+}
+
+/// `x.floor() as i64` (saturating, NaN to 0) without a call to libm's `floor`.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x { t.saturating_sub(1) } else { t }
+}
+
+/// A ray that crosses boundaries of one axis only, within range: from cell index `at` it
+/// steps by `step` through the bordered byte grid, the k-th step (k ≥ 1) at time
+/// `((b + (k − 1)·db)·h − p)·inv`, the value `cast_dda`'s loop computes for it; `room`
+/// steps reach the border.
+struct Run {
+    at: usize,
+    step: isize,
+    room: usize,
+    b: f64,
+    db: f64,
+    p: f64,
+    inv: f64,
+    dir: f64,
+}
+
+impl Run {
+    /// Time of step `k` (≥ 1), non-decreasing in k (each operation rounds monotonically).
+    #[inline]
+    fn time(&self, k: usize, h: f64) -> f64 {
+        ((self.b + (k - 1) as f64 * self.db) * h - self.p) * self.inv
+    }
+
+    /// `cast_dda`'s answer, or `None` when the scan cannot decide and the loop must: the
+    /// first occupied cell within the steps that range allows (times are monotone, so the
+    /// loop returns at that cell, or `None` if its time is beyond `max`).
+    #[inline]
+    fn scan(&self, cells: &[u8], h: f64, max: f64) -> Option<Option<f64>> {
+        // Enough steps to pass `max` (checked below), at most to the border.
+        let reach = ((max * self.dir.abs() / h) as usize).saturating_add(2).min(self.room);
+        match first_occupied(cells, self.at, self.step, reach) {
+            Some(k) => {
+                let t = self.time(k, h);
+                Some(if t > max { None } else { Some(t.max(0.0)) })
+            }
+            None if reach < self.room && self.time(reach + 1, h) > max => Some(None),
+            None => None,
+        }
+    }
+}
+
+/// Steps (1 ..= `room`) from index `at` by `step` to the first nonzero byte of `cells`;
+/// `None` if there is none in reach. Runs along a row read 8 bytes at a time.
+#[inline]
+fn first_occupied(cells: &[u8], at: usize, step: isize, room: usize) -> Option<usize> {
+    if step == 1 {
+        let run = cells.get(at + 1..=at.checked_add(room)?)?;
+        let mut words = run.chunks_exact(8);
+        let mut k = 0;
+        for w in words.by_ref() {
+            let v = u64::from_le_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]);
+            if v != 0 {
+                return Some(k + v.trailing_zeros() as usize / 8 + 1);
+            }
+            k += 8;
+        }
+        words.remainder().iter().position(|&c| c != 0).map(|j| k + j + 1)
+    } else if step == -1 {
+        let run = cells.get(at.checked_sub(room)?..at)?;
+        let mut words = run.rchunks_exact(8);
+        let mut k = 0;
+        for w in words.by_ref() {
+            let v = u64::from_be_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]);
+            if v != 0 {
+                return Some(k + v.trailing_zeros() as usize / 8 + 1);
+            }
+            k += 8;
+        }
+        let rest = words.remainder();
+        rest.iter().rposition(|&c| c != 0).map(|j| k + rest.len() - j)
+    } else {
+        let mut i = at;
+        for k in 1..=room {
+            i = i.wrapping_add_signed(step);
+            if *cells.get(i)? != 0 {
+                return Some(k);
+            }
+        }
+        None
+    }
 }
 
 /// Amanatides–Woo traversal of the cells of spacing `h` (grid corner at `grid_origin`)
@@ -129,6 +294,48 @@ mod tests {
         let d = cast_dda(&g, [2.25, 0.0], [-1.0, 0.0], 10.0).unwrap();
         assert!((d - 1.25).abs() < 1e-9);
         assert_eq!(cast_dda(&g, [5.05, 0.0], [1.0, 0.0], 10.0), Some(0.0));
+    }
+
+    /// `cast_dda` is `traverse` with `is_occupied`, bit for bit: random rays from inside and
+    /// outside the grid, axis-aligned and diagonal ones, rays from cell corners and edges.
+    #[test]
+    fn dda_is_the_reference_traversal_bit_for_bit() {
+        let g = room();
+        let reference = |o: [f64; 2], d: [f64; 2], max: f64| {
+            traverse(g.resolution(), g.origin(), o, d, max, |cx, cy| g.is_occupied(cx, cy))
+        };
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let dirs: Vec<[f64; 2]> =
+            (0..16).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_8).map(|a: f64| [a.cos(), a.sin()]).collect();
+        let exact = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.0, -0.0], [-0.0, 1.0]];
+        for i in 0..40_000 {
+            let o = match i % 4 {
+                // Anywhere, also outside the grid (x in [1, 7], y in [-2, 2]).
+                0 => [rng.random_range(0.5..7.5), rng.random_range(-2.5..2.5)],
+                // On a cell corner or edge.
+                1 => [1.0 + 0.1 * f64::from(rng.random_range(0..60)), -2.0 + 0.1 * f64::from(rng.random_range(0..40))],
+                2 => [1.0 + 0.1 * f64::from(rng.random_range(0..60)), rng.random_range(-2.0..2.0)],
+                _ => [rng.random_range(1.0..7.0), rng.random_range(-2.0..2.0)],
+            };
+            let d = match i % 3 {
+                0 => dirs[rng.random_range(0..dirs.len())],
+                1 => exact[rng.random_range(0..exact.len())],
+                _ => {
+                    let a: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+                    [a.cos(), a.sin()]
+                }
+            };
+            let max = if i % 7 == 0 { f64::INFINITY } else { rng.random_range(0.0..8.0) };
+            let (a, b) = (cast_dda(&g, o, d, max), reference(o, d, max));
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "origin {o:?} dir {d:?} max {max}: {a:?} {b:?}");
+        }
+        // Not unit directions: zero (the ray runs to the edge along y without moving), NaN.
+        for d in [[0.0, 0.0], [-0.0, 0.0], [f64::NAN, 1.0], [0.0, f64::NAN], [f64::NAN, f64::NAN]] {
+            for max in [0.5, f64::INFINITY] {
+                let (a, b) = (cast_dda(&g, [3.05, 0.05], d, max), reference([3.05, 0.05], d, max));
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "dir {d:?} max {max}");
+            }
+        }
     }
 
     #[test]
