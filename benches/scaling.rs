@@ -2,7 +2,7 @@
 //! density with short links (d1 = 3·d0), sonar on, for growing teams, and the peak RSS.
 //!
 //! ```text
-//! cargo run --release -p formation-core --example scaling -- [N ...] [--steps K]
+//! cargo run --release -p formation-core --example scaling -- [N ...] [--steps K] [--no-sonar]
 //! ```
 //!
 //! Default sizes 1 000, 10 000, 100 000, in increasing order (so that the peak RSS printed
@@ -28,10 +28,12 @@ fn peak_rss_kib() -> Option<u64> {
 fn main() {
     let mut sizes = Vec::new();
     let mut steps = 20usize;
+    let mut sonar = true;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--steps" => steps = args.next().and_then(|s| s.parse().ok()).expect("--steps K"),
+            "--no-sonar" => sonar = false,
             n => sizes.push(n.parse::<usize>().expect("sizes are robot counts")),
         }
     }
@@ -39,12 +41,13 @@ fn main() {
         sizes = vec![1_000, 10_000, 100_000];
     }
     let threads = rayon::current_num_threads();
-    println!("threads {threads}, {steps} timed steps a size (median), d0 = {PITCH} m, d1 = 3·d0, sonar on");
+    let on = if sonar { "on" } else { "off" };
+    println!("threads {threads}, {steps} timed steps a size (median), d0 = {PITCH} m, d1 = 3·d0, sonar {on}");
     println!("| N | build (s) | ms / step | ns / robot-step | steps / s | robot-steps / s | peak RSS (MiB) |");
     println!("|---|---|---|---|---|---|---|");
     for n in sizes {
         let t0 = Instant::now();
-        let (map, text) = lattice::scenario(n, 3.0 * PITCH, true);
+        let (map, text) = lattice::scenario(n, 3.0 * PITCH, sonar);
         let s = Scenario::from_toml(&text, "scaling.toml", std::path::Path::new("/"), &[]).expect("valid");
         let mut sim = Simulation::new(&s).expect("valid team");
         let build = t0.elapsed().as_secs_f64();

@@ -126,7 +126,7 @@ impl Simulation {
         }
         t.broken_max = t.broken_max.max(dropped);
         for i in first..n {
-            t.max_speed = t.max_speed.max(s.vx[i].hypot(s.vy[i]));
+            t.max_speed = t.max_speed.max((s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i]).sqrt());
             if self.bodies[i].kind == crate::scenario::RobotKind::Differential {
                 t.turn_rate_sq += s.omega[i] * s.omega[i];
                 t.turn_rate_samples += 1;

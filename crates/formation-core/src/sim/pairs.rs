@@ -174,7 +174,8 @@ fn leader_term(p: &PairInputs<'_>, i: usize, target: [f64; 2], leader: &LinkPara
     let parent = t.parent[i];
     let (xi, yi) = (p.xs[i], p.ys[i]);
     if parent != 0 || p.leader_is_body {
-        let r = (p.xs[parent] - xi).hypot(p.ys[parent] - yi);
+        let (dx, dy) = (p.xs[parent] - xi, p.ys[parent] - yi);
+        let r = (dx * dx + dy * dy).sqrt();
         s.nearest = s.nearest.min(r);
         if t.group[parent] != t.group[i] {
             s.nearest_other_group = s.nearest_other_group.min(r);

@@ -21,13 +21,16 @@ pub(crate) const SAFETY_LIMIT: f64 = 1e9;
 /// Scales `v` down to length `max` when it is longer (`max = 0`: only [`SAFETY_LIMIT`]).
 #[inline]
 pub(crate) fn saturate(v: [f64; 2], max: f64) -> [f64; 2] {
-    let n = v[0].hypot(v[1]);
+    // √(x² + y²) rather than hypot: no overflow below SAFETY_LIMIT², and several times faster.
+    let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
     let max = if max > 0.0 { max } else { SAFETY_LIMIT };
     if n > max { [v[0] * max / n, v[1] * max / n] } else { v }
 }
 
 /// Robots a rayon task takes at least: below this the split costs more than it saves.
 const MIN_TASK: usize = 8;
+/// The same for the O(1)-a-robot passes (integration, holonomic points).
+const INTEGRATE_TASK: usize = 4096;
 
 impl Simulation {
     /// Advances the simulation by one time step `dt`.
@@ -41,7 +44,6 @@ impl Simulation {
     pub fn step(&mut self) {
         let start = Instant::now();
         let p = self.params;
-        let n = self.state.x.len();
         let first = usize::from(!self.leader_is_body);
         let v_cmd = self.driver.command([self.state.x[0], self.state.y[0]]);
         self.update_holonomic_points();
@@ -177,35 +179,37 @@ impl Simulation {
         // 3. Metrics read the state at t, before it moves.
         self.observe();
 
-        // 4. Integration.
+        // 4. Integration, each robot on its own (in parallel: no robot reads another's).
         let s = &mut self.state;
-        for i in 0..n {
-            if i == 0 && !self.leader_is_body {
-                s.vx[0] = v_cmd[0];
-                s.vy[0] = v_cmd[1];
-                s.x[0] += v_cmd[0] * p.dt;
-                s.y[0] += v_cmd[1] * p.dt;
-                continue;
-            }
-            let body = &self.bodies[i];
-            match body.kind {
-                RobotKind::Holonomic => {
-                    let v = saturate([s.vx[i] + self.force[i][0] * p.dt, s.vy[i] + self.force[i][1] * p.dt], p.v_max);
-                    s.vx[i] = v[0];
-                    s.vy[i] = v[1];
-                    s.x[i] += v[0] * p.dt;
-                    s.y[i] += v[1] * p.dt;
+        let (bodies, force, virtual_leader) = (&self.bodies, &self.force, !self.leader_is_body);
+        (&mut s.x, &mut s.y, &mut s.vx, &mut s.vy, &mut s.heading, &mut s.speed, &mut s.omega)
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(INTEGRATE_TASK)
+            .for_each(|(i, (x, y, vx, vy, heading, speed, omega))| {
+                if i == 0 && virtual_leader {
+                    (*vx, *vy) = (v_cmd[0], v_cmd[1]);
+                    *x += v_cmd[0] * p.dt;
+                    *y += v_cmd[1] * p.dt;
+                    return;
                 }
-                RobotKind::Differential => {
-                    let mut d =
-                        DiffState { r: [s.x[i], s.y[i]], theta: s.heading[i], v: s.speed[i], omega: s.omega[i] };
-                    vehicle::step_differential(body, &mut d, self.force[i], p.v_max, p.dt);
-                    let (sn, cs) = d.theta.sin_cos();
-                    (s.x[i], s.y[i], s.heading[i], s.speed[i], s.omega[i]) = (d.r[0], d.r[1], d.theta, d.v, d.omega);
-                    (s.vx[i], s.vy[i]) = (d.v * cs, d.v * sn);
+                let body = &bodies[i];
+                match body.kind {
+                    RobotKind::Holonomic => {
+                        let v = saturate([*vx + force[i][0] * p.dt, *vy + force[i][1] * p.dt], p.v_max);
+                        (*vx, *vy) = (v[0], v[1]);
+                        *x += v[0] * p.dt;
+                        *y += v[1] * p.dt;
+                    }
+                    RobotKind::Differential => {
+                        let mut d = DiffState { r: [*x, *y], theta: *heading, v: *speed, omega: *omega };
+                        vehicle::step_differential(body, &mut d, force[i], p.v_max, p.dt);
+                        let (sn, cs) = d.theta.sin_cos();
+                        (*x, *y, *heading, *speed, *omega) = (d.r[0], d.r[1], d.theta, d.v, d.omega);
+                        (*vx, *vy) = (d.v * cs, d.v * sn);
+                    }
                 }
-            }
-        }
+            });
         self.steps += 1;
         self.time = self.steps as f64 * p.dt;
         self.tracker.add_wall_time(start.elapsed().as_secs_f64());
@@ -261,18 +265,22 @@ impl Simulation {
     /// HP positions and velocities of the state at t (2.23, 2.24); also the columns the
     /// pair pass reads.
     fn update_holonomic_points(&mut self) {
-        let s = &self.state;
-        for (i, b) in self.bodies.iter().enumerate() {
-            let (q, qd) = match b.kind {
-                RobotKind::Holonomic => ([s.x[i], s.y[i]], [s.vx[i], s.vy[i]]),
-                RobotKind::Differential => (
-                    vehicle::hp_position([s.x[i], s.y[i]], s.heading[i], b.l),
-                    vehicle::hp_velocity(s.heading[i], s.speed[i], s.omega[i], b.l),
-                ),
-            };
-            self.hp_velocity[i] = qd;
-            self.pair_x[i] = q[0];
-            self.pair_y[i] = q[1];
-        }
+        let (s, bodies) = (&self.state, &self.bodies);
+        (&mut self.hp_velocity, &mut self.pair_x, &mut self.pair_y)
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(INTEGRATE_TASK)
+            .for_each(|(i, (qd, x, y))| {
+                let b = &bodies[i];
+                let q;
+                (q, *qd) = match b.kind {
+                    RobotKind::Holonomic => ([s.x[i], s.y[i]], [s.vx[i], s.vy[i]]),
+                    RobotKind::Differential => (
+                        vehicle::hp_position([s.x[i], s.y[i]], s.heading[i], b.l),
+                        vehicle::hp_velocity(s.heading[i], s.speed[i], s.omega[i], b.l),
+                    ),
+                };
+                (*x, *y) = (q[0], q[1]);
+            });
     }
 }
