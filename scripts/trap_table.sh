@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q -p formation-cli
-bin=target/release/formation-cli
+bin=${CARGO_TARGET_DIR:-target}/release/formation-cli
 printf '| world | kind | off | v1 | v2 | los |\n|---|---|---|---|---|---|\n'
 for w in cup gap s_corridor pillars rooms spiral; do
   for kind in holonomic differential; do
