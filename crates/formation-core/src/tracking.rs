@@ -7,7 +7,9 @@
 //! newest to the oldest. A robot's CAP is kept as the absolute id of its sample so that it
 //! stays on the same point while newer samples arrive.
 
+use crate::potential::repulsion_magnitude;
 use crate::scenario::{TrackingConfig, TrackingMode};
+use crate::sonar::Repulsion;
 use crate::world::distance::DistanceField;
 use crate::world::grid::OccupancyGrid;
 use crate::world::raycast::traverse;
@@ -220,6 +222,46 @@ pub fn link_state(cfg: &TrackingConfig, probe: &Probe<'_>, j: [f64; 2], j_radius
     }
 }
 
+/// Robot i's repulsion from its teammates' bodies in los mode: the obstacle repulsion of
+/// 3.3 as a sonar that sees teammates would give it (`tracking.teammate_repulsion`).
+///
+/// Every body j from `first` on (the leader robot included, a virtual leader not) whose gap
+/// to robot i, `d = |c_i − c_j| − R_i − R_j` between the body centres `(xs, ys)`, is below
+/// d_l pushes i away from j with `η (1/d − 1/d_l)/d²` (3.3). The vehicle link (2.20) repels
+/// only with `ξ d0³/q` at contact, which the leader link, the walls of a door and a
+/// teammate's momentum outweigh; this term grows without bound as the gap closes and is zero
+/// beyond d_l, so the formation's equilibrium (gaps of d0 − 2R) is untouched. Coincident
+/// bodies separate along `(sign(i − j), 0)` as in the pair pass. Zero in the other modes,
+/// which keep the thesis' law.
+pub fn teammate_repulsion(
+    cfg: &TrackingConfig,
+    rep: Repulsion,
+    xs: &[f64],
+    ys: &[f64],
+    radius: &[f64],
+    first: usize,
+    i: usize,
+) -> [f64; 2] {
+    let mut f = [0.0, 0.0];
+    if cfg.mode != TrackingMode::Los || !cfg.teammate_repulsion {
+        return f;
+    }
+    for j in (first..i).chain(i + 1..xs.len()) {
+        let (dx, dy) = (xs[i] - xs[j], ys[i] - ys[j]);
+        let reach = radius[i] + radius[j] + rep.dl;
+        let r2 = dx * dx + dy * dy;
+        if r2 >= reach * reach {
+            continue;
+        }
+        let r = r2.sqrt();
+        let m = repulsion_magnitude(rep.eta, rep.dl, r - radius[i] - radius[j]);
+        let (ux, uy) = if r > 0.0 { (dx / r, dy / r) } else { (if i > j { 1.0 } else { -1.0 }, 0.0) };
+        f[0] += m * ux;
+        f[1] += m * uy;
+    }
+    f
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -257,6 +299,34 @@ mod tests {
         assert!(clearance(f, q, [5.0, 5.0], -0.8)); // cos = −0.71: outside
         assert!(clearance(f, q, [-5.0, 0.0], -0.8));
         assert!(clearance([0.0, 0.0], q, [5.0, 0.0], -0.8)); // no repulsion: clearance
+    }
+
+    #[test]
+    fn teammate_repulsion_is_the_obstacle_law_on_body_gaps() {
+        let rep = Repulsion { eta: 10.0, dl: 1.2 };
+        let los = TrackingConfig { mode: TrackingMode::Los, ..TrackingConfig::default() };
+        // Body 0 a leader robot, 1 and 2 followers; 1 and 2 are 0.8 m apart (gap 0.3 m).
+        let (xs, ys, radius) = ([0.0, 5.0, 5.8], [0.0, 0.0, 0.0], [0.25; 3]);
+        let f = teammate_repulsion(&los, rep, &xs, &ys, &radius, 0, 1);
+        let want = repulsion_magnitude(10.0, 1.2, 0.3);
+        assert!((f[0] + want).abs() < 1e-12 && f[1] == 0.0, "pushed west by 2: {f:?}");
+        // The leader, 5 m away (gap 4.5 m > d_l), adds nothing; a virtual one is skipped.
+        assert_eq!(teammate_repulsion(&los, rep, &xs, &ys, &radius, 1, 1), f);
+        // The formation's spacing (gap 2.5 m) feels nothing; coincident bodies separate.
+        assert_eq!(teammate_repulsion(&los, rep, &[0.0, 0.0, 3.0], &ys, &radius, 1, 2), [0.0, 0.0]);
+        let (a, b) = (
+            teammate_repulsion(&los, rep, &[0.0, 1.0, 1.0], &ys, &radius, 1, 1),
+            teammate_repulsion(&los, rep, &[0.0, 1.0, 1.0], &ys, &radius, 1, 2),
+        );
+        assert!(a[0] < 0.0 && b[0] > 0.0 && a[0] == -b[0], "{a:?} {b:?}");
+        // Off in v1, v2 and when switched off.
+        for cfg in [
+            TrackingConfig { mode: TrackingMode::V2, ..los },
+            TrackingConfig { mode: TrackingMode::V1, ..los },
+            TrackingConfig { teammate_repulsion: false, ..los },
+        ] {
+            assert_eq!(teammate_repulsion(&cfg, rep, &xs, &ys, &radius, 0, 1), [0.0, 0.0]);
+        }
     }
 
     #[test]

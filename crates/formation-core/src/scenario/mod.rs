@@ -412,6 +412,8 @@ pub struct TrackingConfig {
     pub xi_max2: f64,
     /// Leader-link gain factor while tracking a logged point.
     pub gain: f64,
+    /// los: the followers' obstacle repulsion (3.3) also pushes from teammates' bodies.
+    pub teammate_repulsion: bool,
 }
 
 impl Default for TrackingConfig {
@@ -424,6 +426,7 @@ impl Default for TrackingConfig {
             xi_max1: -0.8,
             xi_max2: -0.4,
             gain: 5.0,
+            teammate_repulsion: true,
         }
     }
 }

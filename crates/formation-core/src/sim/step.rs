@@ -98,6 +98,7 @@ impl Simulation {
             let head = [xs[0], ys[0]];
             let tracking_link = LinkParams { d0: 0.0, xi: p.leader_link.xi * track.gain, ..p.leader_link };
             let nav = self.navigation.as_deref();
+            let (cx, cy, radius) = (&self.state.x, &self.state.y, &self.radius);
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
@@ -119,7 +120,8 @@ impl Simulation {
                         let (f, nn, lost) = interaction_force(&inputs, i, target, link, |j| {
                             tracking::link_state(&track, &probe, [xs[j], ys[j]], bodies[j].radius)
                         });
-                        (f, nn, lost, target)
+                        let push = tracking::teammate_repulsion(&track, p.repulsion, cx, cy, radius, first, i);
+                        ([f[0] + push[0], f[1] + push[1]], nn, lost, target)
                     };
                     if let Some(nf) = nav {
                         let g = navigation_pull(nf, &p.leader_link, [xs[i], ys[i]], target);
