@@ -126,8 +126,9 @@ def traps():
     start = (5.0, 15.0)
     team = [(2.0, 12.5), (2.0, 17.5), (3.5, 10.0), (3.5, 20.0)]
     worlds = {
-        # A cup open toward the start: followers pulled straight at the leader fall in.
-        "cup": walls(((24.0, 8.0), (24.0, 22.0)), ((15.0, 8.0), (24.0, 8.0)), ((15.0, 22.0), (24.0, 22.0))),
+        # A deep cup open toward the start (16 m deep, 20 m wide): followers pulled straight at
+        # the leader, who goes round its top, fall in and stay at its back wall.
+        "cup": walls(((26.0, 5.0), (26.0, 25.0)), ((10.0, 5.0), (26.0, 5.0)), ((10.0, 25.0), (26.0, 25.0))),
         # A wall across the arena with one 3 m gap near the top.
         "gap": walls(((20.0, 0.0), (20.0, 23.5)), ((20.0, 27.0), (20.0, 30.0))),
         # An S: two walls from opposite sides.
@@ -135,14 +136,14 @@ def traps():
         # A field of pillars.
         "pillars": [disc(x, y, 1.2) for x in (12.0, 17.0, 22.0, 27.0, 32.0) for y in (5.0, 10.0, 15.0, 20.0, 25.0)
                     if (x + y) % 10 != 2],
-        # Three rooms joined by doors at opposite ends.
-        "rooms": walls(((14.0, 0.0), (14.0, 3.5)), ((14.0, 7.5), (14.0, 30.0)),
-                       ((27.0, 0.0), (27.0, 22.5)), ((27.0, 26.5), (27.0, 30.0))),
-        # A two-turn square spiral with the goal at its centre.
+        # Three rooms joined by 2.4 m doors (clear width) at opposite ends.
+        "rooms": walls(((14.0, 0.0), (14.0, 4.0)), ((14.0, 7.0), (14.0, 30.0)),
+                       ((27.0, 0.0), (27.0, 23.0)), ((27.0, 26.0), (27.0, 30.0))),
+        # A two-turn square spiral with the goal at its centre, entered through 2.9 m doors.
         "spiral": walls(((7.0, 3.0), (35.0, 3.0)), ((7.0, 27.0), (35.0, 27.0)), ((7.0, 3.0), (7.0, 27.0)),
-                        ((35.0, 3.0), (35.0, 12.5)), ((35.0, 17.5), (35.0, 27.0)),
+                        ((35.0, 3.0), (35.0, 13.25)), ((35.0, 16.75), (35.0, 27.0)),
                         ((13.0, 8.5), (29.0, 8.5)), ((13.0, 21.5), (29.0, 21.5)), ((29.0, 8.5), (29.0, 21.5)),
-                        ((13.0, 8.5), (13.0, 12.5)), ((13.0, 17.5), (13.0, 21.5))),
+                        ((13.0, 8.5), (13.0, 13.25)), ((13.0, 16.75), (13.0, 21.5))),
     }
     for name, shapes in worlds.items():
         world(name, 40, 30, 0.1, shapes, start, team, folder="traps")
