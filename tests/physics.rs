@@ -289,3 +289,27 @@ fn invalid_sphere_worlds_name_the_discs() {
         assert!(err.contains(needle), "{needle}: {err}");
     }
 }
+
+/// Issue 4: under `los` every follower of the trap worlds with the most contacts before the
+/// fix (gap and spiral, both kinds) reaches the goal with no robot–robot contact; without
+/// the teammates' repulsion (3.3 on body gaps) the same runs touch.
+#[test]
+fn issue4_los_escapes_the_traps_without_contact() {
+    let traps = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/traps");
+    let run = |name: &str, teammates: bool| {
+        let set = vec![
+            ("tracking.mode".to_string(), "los".to_string()),
+            ("tracking.teammate_repulsion".to_string(), teammates.to_string()),
+        ];
+        let mut s = formation_core::load(&traps.join(name), &set).unwrap();
+        s.run(s.scenario().sim.steps);
+        s.metrics()
+    };
+    let mut contacts_without = 0;
+    for name in ["gap.toml", "spiral.toml", "spiral_diff.toml"] {
+        let m = run(name, true);
+        assert_eq!((m.arrived_fraction, m.collisions), (Some(1.0), 0), "{name}: {m:?}");
+        contacts_without += run(name, false).collisions;
+    }
+    assert!(contacts_without > 0, "the vehicle link alone should let these runs touch");
+}
