@@ -116,6 +116,7 @@ impl Simulation {
             let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);
             let head = [xs[0], ys[0]];
             let nav = self.navigation.as_deref();
+            let (cx, cy, radius) = (&self.state.x, &self.state.y, &self.radius);
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
@@ -144,9 +145,11 @@ impl Simulation {
                         };
                         let tracking_link = LinkParams { d0: 0.0, xi: leader_link.xi * track.gain, ..leader_link };
                         let link = if on_log { &tracking_link } else { &leader_link };
-                        let sum = interaction_force(&inputs, i, target, link, |j| {
+                        let mut sum = interaction_force(&inputs, i, target, link, |j| {
                             tracking::link_state(&track, &probe, [xs[j], ys[j]], bodies[j].radius)
                         });
+                        let push = tracking::teammate_repulsion(&track, p.repulsion, cx, cy, radius, first, i);
+                        sum.force = [sum.force[0] + push[0], sum.force[1] + push[1]];
                         (sum, target)
                     };
                     let PairSum { force: mut fi, nearest: nn, nearest_other_group, dropped: lost } = sum;
