@@ -16,6 +16,7 @@ Errors: ``FormationError`` is the root; ``ScenarioError`` and ``WorldError`` are
 """
 
 from formation._formation import (
+    METRIC_NAMES,
     FormationError,
     ScenarioError,
     Simulation,
@@ -26,6 +27,7 @@ from formation import plot
 from formation.sweep import sweep
 
 __all__ = [
+    "METRIC_NAMES",
     "FormationError",
     "ScenarioError",
     "Simulation",

@@ -8,9 +8,11 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["FormationError", "ScenarioError", "WorldError", "Simulation", "__version__"]
+__all__ = ["FormationError", "ScenarioError", "WorldError", "Simulation", "METRIC_NAMES", "__version__"]
 
 __version__: str
+#: The metric names in their fixed order (the core's ``Metrics::NAMES``, the CLI's columns).
+METRIC_NAMES: tuple[str, ...]
 
 class FormationError(Exception):
     """Base class of the errors raised by formation."""

@@ -54,36 +54,14 @@ from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import Executor
 from typing import Any
 
-from formation._formation import FormationError, ScenarioError, Simulation
+from formation._formation import METRIC_NAMES, FormationError, ScenarioError, Simulation
 
 __all__ = ["METRIC_NAMES", "sweep"]
 
-#: The metric columns, in the order of the core's ``Metrics::NAMES`` (the CLI's columns).
-#: A metric the core adds later still shows up (placed after the metric it follows in
-#: ``Simulation.metrics()``) as long as one run reports it.
-METRIC_NAMES: tuple[str, ...] = (
-    "n_robots",
-    "n_followers",
-    "steps",
-    "sim_time_s",
-    "wall_time_s",
-    "min_pair_distance_m",
-    "collisions",
-    "min_obstacle_clearance_m",
-    "obstacle_contacts",
-    "formation_error_m",
-    "arrived",
-    "arrived_fraction",
-    "trapped",
-    "max_speed_mps",
-    "heading_rate_rms_radps",
-    "tracking_time_s",
-    "cap_switches",
-    "broken_links_max",
+#: Metrics a successful run may leave out (no goal, no differential robots, < 2 bodies, one group).
+_MAY_BE_ABSENT = frozenset(
+    {"min_pair_distance_m", "arrived", "arrived_fraction", "heading_rate_rms_radps", "min_intergroup_distance_m"}
 )
-
-#: Metrics a successful run may leave out (no goal, no differential robots, < 2 bodies).
-_MAY_BE_ABSENT = frozenset({"min_pair_distance_m", "arrived", "arrived_fraction", "heading_rate_rms_radps"})
 
 #: What a run that the scenario refuses raises: an error row, not a failed sweep.
 _RUN_ERRORS = (FormationError, ValueError, TypeError, OverflowError, OSError)

@@ -282,25 +282,10 @@ def test_set_leader_path_other_errors(sim: Simulation):
 def test_metrics(sim: Simulation):
     sim.step(100)
     m = sim.metrics()
-    expected = [
-        "n_robots",
-        "n_followers",
-        "steps",
-        "sim_time_s",
-        "wall_time_s",
-        "min_pair_distance_m",
-        "collisions",
-        "min_obstacle_clearance_m",
-        "obstacle_contacts",
-        "formation_error_m",
-        "arrived",
-        "arrived_fraction",
-        "trapped",
-        "max_speed_mps",
-        "tracking_time_s",
-        "cap_switches",
-        "broken_links_max",
-    ]
+    # Test 8: no differential robots, one group; every other metric, in the core's order.
+    absent = {"heading_rate_rms_radps", "min_intergroup_distance_m"}
+    expected = [n for n in formation.METRIC_NAMES if n not in absent]
+    assert len(formation.METRIC_NAMES) == 19 and expected[:3] == ["n_robots", "n_followers", "steps"]
     assert list(m) == expected
     for k in ("n_robots", "n_followers", "steps", "collisions", "obstacle_contacts", "arrived", "trapped"):
         assert type(m[k]) is int, k

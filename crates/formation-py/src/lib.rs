@@ -16,5 +16,6 @@ fn _formation(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<simulation::PySimulation>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("METRIC_NAMES", pyo3::types::PyTuple::new(m.py(), formation_core::Metrics::NAMES)?)?;
     Ok(())
 }
