@@ -126,6 +126,7 @@ def main():
     world("test09_5", 40, 40, 0.1, field9, lead9, ring(lead9, 4.0, 5, 1.9))
     world("test09_10", 40, 40, 0.1, field9, lead9, rows)
     traps()
+    swarm()
 
 
 def walls(*segments, t=0.6):
@@ -162,6 +163,87 @@ def traps():
     }
     for name, shapes in worlds.items():
         world(name, 40, 30, 0.1, shapes, start, team, folder="traps")
+
+
+def swarm():
+    """worlds/scale/swarm10k: 10 000 robots in a two-level hierarchy (2.5) of 100 groups of
+    100 (a group leader and 99 members on a hex patch), the group leaders on a 10 x 10
+    lattice 18 m apart around a virtual leader; a 320 m x 200 m field at 0.2 m per pixel with
+    a grove of 2 m pillars to the east. Writes the bitmap and the scenario."""
+    grove = [disc(x, y, 1.0) for x in range(220, 306, 12) for y in range(30, 176, 12)]
+    world("swarm10k", 320, 200, 0.2, grove, None, [], folder="scale")
+    top, pitch, spacing = (100.0, 100.0), 18.0, 1.4
+    patch = sorted(
+        ((i + 0.5 * (j % 2)) * spacing, j * spacing * math.sqrt(3) / 2)
+        for i in range(-8, 9) for j in range(-8, 9)
+    )
+    patch = sorted(patch, key=lambda p: (p[0] ** 2 + p[1] ** 2, p))[1:100]
+    followers, groups = [], []
+    for gy in range(10):
+        for gx in range(10):
+            c = (top[0] + (gx - 4.5) * pitch, top[1] + (gy - 4.5) * pitch)
+            lead = len(followers) + 1
+            followers.append(c)
+            followers += [(c[0] + dx, c[1] + dy) for dx, dy in patch]
+            groups.append((lead, list(range(lead + 1, lead + 100))))
+    leaders = [g[0] for g in groups]
+    lines = [
+        "# 10 000 robots in a two-level hierarchy (thesis 2.5; written by worlds/make_worlds.py):",
+        "# 100 groups, each a group leader and 99 members that follow it (level 1), the group",
+        "# leaders a level-2 formation around a virtual leader that crosses the field into a grove",
+        "# of pillars. Vehicle links reach only the first shell (a bump to d1 = 1.5 d0), so the pair",
+        "# pass runs on the neighbour grid. Run and record it:",
+        "#",
+        "#   cargo run --release -p formation-cli -- run worlds/scale/swarm10k.toml \\",
+        "#       --metrics m.json --record swarm.mcap --every 50 --png swarm.png",
+        "[world]",
+        'map = "swarm10k.png"',
+        "resolution = 0.2",
+        "",
+        "[leader]",
+        'kind = "virtual"',
+        f"path = [[{top[0]}, {top[1]}], [290.0, {top[1]}]]",
+        "speed = 0.3",
+        "",
+        "# Level 1: a member to its group leader and to its fellow members. The leader link is a",
+        "# weak spring: a stronger or constant pull (conic) packs a group of 100 until its members",
+        "# touch, the pressure at a group's centre growing with the pull times its radius.",
+        "[links.leader]",
+        'potential = "quadratic"',
+        "xi = 0.1",
+        "d0 = 2.0",
+        "d1 = 30.0",
+        "",
+        "[links.vehicle]",
+        "xi = 2.0",
+        "d0 = 1.5",
+        "d1 = 2.25",
+        "bump = { a = 1.9, b = 2.25 }",
+        "",
+        "# Level 2: a group leader to the leader and to its lattice neighbours.",
+        "[[links.levels]]",
+        'leader = { potential = "conic", xi = 1.0, d0 = 2.0, d1 = 400.0 }',
+        "vehicle = { xi = 0.05, d0 = 18.0, d1 = 20.0, bump = { a = 19.0, b = 20.0 } }",
+        "",
+        "[sim]",
+        "steps = 6000",
+        "",
+        "[metrics]",
+        "trap_distance = 150.0",
+        "",
+        "[team]",
+        f"leader = [{top[0]}, {top[1]}]",
+        "followers = [" + ", ".join(f"[{x:.3f}, {y:.3f}]" for x, y in followers) + "]",
+        "",
+        "[[groups]]",
+        "leader = 0",
+        "members = [" + ", ".join(map(str, leaders)) + "]",
+        "level = 2",
+    ]
+    for lead, members in groups:
+        lines += ["", "[[groups]]", f"leader = {lead}", "members = [" + ", ".join(map(str, members)) + "]"]
+    with open(os.path.join(HERE, "scale", "swarm10k.toml"), "w") as f:
+        f.write("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

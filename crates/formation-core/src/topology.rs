@@ -4,8 +4,9 @@
 //! A *formation* is a leader and its members at one level. Every follower is a member of
 //! exactly one formation: its leader link points at the formation's leader, it is linked to
 //! the other members with the level's vehicle link, and every other robot is *unlinked*: it
-//! feels only the repulsive part of its own vehicle link from them (or nothing, with
-//! `links.unlinked = "none"`). A formation's leader may itself be a member of a formation one
+//! feels only the repulsive part of the level-1 vehicle link from them (the team's closest
+//! spacing; or nothing, with `links.unlinked = "none"`), so a group leader keeps clear of
+//! other groups' members at their spacing, not at the level-2 distance. A formation's leader may itself be a member of a formation one
 //! level up, so any depth (clusters of groups, Figure 2.18) comes from the same mechanism; the
 //! top leader (index 0) follows the path or the operator.
 //!
@@ -51,6 +52,9 @@ pub struct Topology {
     /// `adjacent[offsets[i]..offsets[i + 1]]`; empty without explicit pairs.
     offsets: Vec<usize>,
     adjacent: Vec<usize>,
+    /// Each formation's members (CSR by class), in index order.
+    member_offsets: Vec<usize>,
+    members: Vec<usize>,
     /// Whether there is more than one group.
     grouped: bool,
     /// Whether the team is one level-1 formation led by robot 0 without explicit pairs.
@@ -84,6 +88,8 @@ impl Topology {
             unlinked: Unlinked::Repulsive,
             offsets: Vec::new(),
             adjacent: Vec::new(),
+            member_offsets: vec![0, n.saturating_sub(1)],
+            members: (1..n).collect(),
             grouped: false,
             flat: true,
         }
@@ -190,9 +196,22 @@ impl Topology {
             unlinked: links.unlinked,
             offsets: Vec::new(),
             adjacent: Vec::new(),
+            member_offsets: Vec::new(),
+            members: Vec::new(),
             grouped,
             flat: false,
         };
+        let mut lists: Vec<Vec<usize>> = vec![Vec::new(); formations.len()];
+        for (i, m) in member.iter().enumerate() {
+            if let Some(f) = m {
+                lists[*f].push(i);
+            }
+        }
+        topology.member_offsets.push(0);
+        for l in &lists {
+            topology.members.extend_from_slice(l);
+            topology.member_offsets.push(topology.members.len());
+        }
         topology.flat = topology.class.iter().skip(1).all(|&c| c == 0.0);
         if !links.pairs.is_empty() {
             topology.set_pairs(&links.pairs).map_err(|(k, m)| (format!("links.pairs[{k}]"), m))?;
@@ -264,10 +283,32 @@ impl Topology {
         &self.levels[self.level[i]]
     }
 
-    /// The largest vehicle-link cutoff over the levels: the reach of every pair force
-    /// except the leader links.
+    /// The level-1 vehicle link's cutoff: the reach of every pair force a level-1 robot
+    /// feels, and of the unlinked pairs' repulsion; the neighbour grid's cell size. Robots of
+    /// higher levels and explicit pairs reach their links through [`Self::linked_set`].
     pub fn vehicle_reach(&self) -> f64 {
-        self.levels.iter().map(|l| l.vehicle.cutoff()).fold(0.0, f64::max)
+        self.levels[0].vehicle.cutoff()
+    }
+
+    /// Whether robot i's links may reach beyond [`Self::vehicle_reach`], so that a pass over
+    /// the neighbour grid must visit [`Self::linked_set`] itself.
+    pub fn links_reach_far(&self, i: usize) -> bool {
+        self.has_pairs() || self.level[i] != 0
+    }
+
+    /// The robots linked to robot i (its fellow members, or its listed pairs), in index
+    /// order; robot i itself may be among them.
+    pub fn linked_set(&self, i: usize) -> &[usize] {
+        if self.has_pairs() {
+            self.listed(i)
+        } else {
+            let c = self.class[i];
+            if c < 0.0 {
+                &[]
+            } else {
+                &self.members[self.member_offsets[c as usize]..self.member_offsets[c as usize + 1]]
+            }
+        }
     }
 }
 

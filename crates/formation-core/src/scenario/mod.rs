@@ -353,8 +353,8 @@ pub struct LevelConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Unlinked {
-    /// The repulsive part of the robot's own vehicle link (the force clipped to push apart),
-    /// so that they still avoid each other.
+    /// The repulsive part of the level-1 vehicle link (the force while it pushes apart), so
+    /// that they still avoid each other.
     #[default]
     Repulsive,
     /// Nothing: the robots ignore each other (the thesis' Test 6).

@@ -223,8 +223,8 @@ fn formation_error(sim: &Simulation) -> (f64, u64) {
             }
             // Each vehicle link once, from its lower index; leader links are counted above.
             let vehicle = |j: usize| j > i && j != parent && t.parent[j] != i && t.linked(i, j);
-            if t.has_pairs() {
-                for &j in t.listed(i).iter().filter(|&&j| vehicle(j)) {
+            if t.links_reach_far(i) {
+                for &j in t.linked_set(i).iter().filter(|&&j| vehicle(j)) {
                     add(term(i, j, &lv.vehicle));
                 }
             } else if use_grid {

@@ -126,7 +126,7 @@ pub(crate) fn interaction_force(
     mut broken: impl FnMut(usize) -> Link,
 ) -> PairSum {
     let t = p.topology;
-    let vehicle = t.links_of(i).vehicle;
+    let (vehicle, base) = (t.links_of(i).vehicle, t.levels[0].vehicle);
     let parent = t.parent[i];
     let mut s = PairSum::EMPTY;
     let mut visit = |j: usize, s: &mut PairSum| {
@@ -136,21 +136,30 @@ pub(crate) fn interaction_force(
             s.nearest = s.nearest.min((dx * dx + dy * dy).sqrt());
             return;
         }
-        let state = if t.linked(i, j) {
+        if t.linked(i, j) {
             let state = broken(j);
             s.dropped += u32::from(state != Link::Kept);
-            state
+            vehicle_term(p, i, j, &vehicle, state, s);
         } else {
-            unlinked_state(t.unlinked)
-        };
-        vehicle_term(p, i, j, &vehicle, state, s);
+            vehicle_term(p, i, j, &base, unlinked_state(t.unlinked), s);
+        }
     };
     match p.grid {
         Some(g) => {
+            // The cells hold every robot within level 1's reach; links that reach farther
+            // are visited from the linked set, and skipped in the cells.
+            let far = t.links_reach_far(i);
             for k in g.runs(i).into_iter().flatten() {
                 let j = g.order[k] as usize;
-                if j != i && j != parent {
+                if j != i && j != parent && !(far && t.linked(i, j)) {
                     visit(j, &mut s);
+                }
+            }
+            if far {
+                for &j in t.linked_set(i) {
+                    if j != i && j != parent && j != 0 {
+                        visit(j, &mut s);
+                    }
                 }
             }
         }
@@ -188,7 +197,7 @@ fn leader_term(p: &PairInputs<'_>, i: usize, target: [f64; 2], leader: &LinkPara
         (0.0, 0.0)
     } else {
         let (dx, dy) = (p.xs[parent] - xi, p.ys[parent] - yi);
-        let (gx, gy, _, f) = central(&t.links_of(i).vehicle, dx, dy, i, parent);
+        let (gx, gy, _, f) = central(&t.levels[0].vehicle, dx, dy, i, parent);
         if t.unlinked == Unlinked::Repulsive && repulsive_part(f) { (gx, gy) } else { (0.0, 0.0) }
     };
     s.force[0] += gx;
@@ -416,13 +425,18 @@ fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
 /// magnitudes), the same nearest distances exactly, no link dropped.
 ///
 /// Explicit pairs (`links.pairs`) run the kernel with every pair unlinked and add the
-/// listed links back one by one. A robot with a neighbour closer than 1e-9 m (coincident
+/// listed links back one by one. Robots above level 1 take the scalar path. A robot with a neighbour closer than 1e-9 m (coincident
 /// robots, r = 0: rare, the start can have them and the dynamics separate them) takes the
 /// scalar path whole, so the antisymmetric rule `q̂_ij = (sign(i − j), 0)` and the cubic-log
 /// floor apply exactly as there.
 #[inline]
 pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64; 2], leader: &LinkParams) -> PairSum {
     let t = p.topology;
+    // Leaders of lower formations (a few robots) link with their level's vehicle link but
+    // feel unlinked robots with level 1's: the scalar path, which takes both.
+    if t.level[i] != 0 {
+        return interaction_force(p, i, target, leader, |_| Link::Kept);
+    }
     let v = t.links_of(i).vehicle;
     let (xi4, d0) = (f64x4::splat(v.xi), f64x4::splat(v.d0));
     let d03 = f64x4::splat(v.d0 * v.d0 * v.d0);
