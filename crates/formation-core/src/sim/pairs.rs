@@ -345,12 +345,14 @@ impl<P: Profile> Kernel<P> {
             one(skips[0]) | one(skips[1])
         };
         let load = |v: &[f64], at: usize| f64x4::new([v[at], v[at + 1], v[at + 2], v[at + 3]]);
+        let four = |v: &[f64]| f64x4::new([v[0], v[1], v[2], v[3]]);
         let full = xs.len() / 4;
-        for c in 0..full {
-            let at = 4 * c;
-            let skip = if c == skips[0] / 4 || c == skips[1] / 4 { mask(c) } else { f64x4::ZERO };
-            let cols = if GROUPS { lanes.map(|v| load(v, at)) } else { [f64x4::ZERO; 3] };
-            self.chunk::<BUMP, GROUPS>(acc, load(xs, at), load(ys, at), cols, skip);
+        let (skip0, skip1) = (skips[0] / 4, skips[1] / 4);
+        // `chunks_exact` so that the x and y loads carry no bounds checks.
+        for (c, (x, y)) in xs.chunks_exact(4).zip(ys.chunks_exact(4)).enumerate() {
+            let skip = if c == skip0 || c == skip1 { mask(c) } else { f64x4::ZERO };
+            let cols = if GROUPS { lanes.map(|v| load(v, 4 * c)) } else { [f64x4::ZERO; 3] };
+            self.chunk::<BUMP, GROUPS>(acc, four(x), four(y), cols, skip);
         }
         let rest = xs.len() - 4 * full;
         if rest > 0 {
