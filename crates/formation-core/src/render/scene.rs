@@ -2,14 +2,16 @@
 //! [`Scene`], and the robots' past positions as [`Tracks`].
 //!
 //! Links and sonar rays are derived here from the simulation's public state, the same way
-//! for figures and recordings: a vehicle–vehicle link joins two followers closer than the
-//! vehicle link's cutoff, a leader link joins a follower to the leader within the leader
-//! link's cutoff (a link with ξ = 0 exerts no force and is not shown), and a sonar ray runs
-//! from the robot's boundary to its echo (bearings without an echo are not shown).
+//! for figures and recordings: a vehicle–vehicle link joins two linked followers (of one
+//! formation, or listed in `links.pairs`) closer than their level's vehicle cutoff, a leader
+//! link joins a follower to its formation's leader within its level's leader cutoff (a link
+//! with ξ = 0 exerts no force and is not shown), and a sonar ray runs from the robot's
+//! boundary to its echo (bearings without an echo are not shown).
 
 use crate::Simulation;
 use crate::potential::LinkParams;
 use crate::scenario::RobotKind;
+use crate::topology::Topology;
 use crate::world::{Cell, OccupancyGrid, RawGrid, World};
 
 /// One cell of a [`Map`].
@@ -152,8 +154,7 @@ impl Scene {
         };
         let followers: Vec<Disc> =
             (first..pos.len()).map(|i| Disc { center: pos[i], radius: radii[i], heading: headings[i] }).collect();
-        let params = sim.params();
-        let links = links(&leader, &followers, &params.leader_link, &params.vehicle);
+        let links = links(&leader, &followers, sim.topology());
         let sonar = sonar_rays(sim, &pos, &radii, &headings);
         let driver = sim.driver();
         let ahead = driver.path().get(driver.next_waypoint()..).unwrap_or_default();
@@ -180,18 +181,34 @@ fn active(p: &LinkParams, r: f64) -> bool {
     p.xi != 0.0 && r <= p.cutoff()
 }
 
-fn links(leader: &Disc, followers: &[Disc], leader_link: &LinkParams, vehicle: &LinkParams) -> Vec<Link> {
+/// The active links of the team (`followers[k]` is robot k + 1 of `topology`). Vehicle
+/// pairs come from a sweep along x no wider than the longest cutoff, so that a large team
+/// with short links is drawn in near O(N).
+fn links(leader: &Disc, followers: &[Disc], topology: &Topology) -> Vec<Link> {
     let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let at = |i: usize| if i == 0 { leader.center } else { followers[i - 1].center };
     let mut out = Vec::new();
-    for f in followers {
-        if active(leader_link, dist(f.center, leader.center)) {
-            out.push(Link { a: leader.center, b: f.center, kind: LinkKind::Leader });
+    for (k, f) in followers.iter().enumerate() {
+        let (i, parent) = (k + 1, topology.parent[k + 1]);
+        let linked = !topology.has_pairs() || topology.linked(i, parent);
+        if linked && active(&topology.links_of(i).leader, dist(f.center, at(parent))) {
+            out.push(Link { a: at(parent), b: f.center, kind: LinkKind::Leader });
         }
     }
-    for (i, f) in followers.iter().enumerate() {
-        for g in &followers[i + 1..] {
-            if active(vehicle, dist(f.center, g.center)) {
-                out.push(Link { a: f.center, b: g.center, kind: LinkKind::Vehicle });
+    let reach = topology.levels.iter().map(|l| if l.vehicle.xi != 0.0 { l.vehicle.cutoff() } else { 0.0 });
+    let reach = reach.fold(0.0, f64::max);
+    let mut order: Vec<usize> = (0..followers.len()).collect();
+    order.sort_by(|&a, &b| followers[a].center[0].total_cmp(&followers[b].center[0]));
+    for (s, &a) in order.iter().enumerate() {
+        for &b in &order[s + 1..] {
+            let (fa, fb) = (&followers[a], &followers[b]);
+            if fb.center[0] - fa.center[0] > reach {
+                break;
+            }
+            let (i, j) = (a.min(b) + 1, a.max(b) + 1);
+            let shown = topology.linked(i, j) && topology.parent[i] != j && topology.parent[j] != i;
+            if shown && active(&topology.links_of(i).vehicle, dist(fa.center, fb.center)) {
+                out.push(Link { a: at(i), b: at(j), kind: LinkKind::Vehicle });
             }
         }
     }
@@ -313,10 +330,10 @@ mod tests {
         let leader = Disc { center: [0.0, 0.0], radius: 0.25, heading: 0.0 };
         let f = |x: f64| Disc { center: [x, 0.0], radius: 0.25, heading: 0.0 };
         let followers = [f(1.0), f(3.0), f(10.0)];
-        let l = links(&leader, &followers, &link(1.0, 5.0), &link(1.0, 7.5));
+        let l = links(&leader, &followers, &Topology::flat(4, link(1.0, 5.0), link(1.0, 7.5)));
         let leader_links = l.iter().filter(|k| k.kind == LinkKind::Leader).count();
         let vehicle_links = l.iter().filter(|k| k.kind == LinkKind::Vehicle).count();
         assert_eq!((leader_links, vehicle_links), (2, 2));
-        assert!(links(&leader, &followers, &link(0.0, 5.0), &link(0.0, 7.5)).is_empty());
+        assert!(links(&leader, &followers, &Topology::flat(4, link(0.0, 5.0), link(0.0, 7.5))).is_empty());
     }
 }
