@@ -97,7 +97,7 @@ fn main() -> ExitCode {
         println!(
             "{done:>9} {rss:>10} {rate:>9.0} {loops:>6} {:>14} {:>10.4} {:>10} {fin:>6}",
             format!("({:.1}, {:.1})", l[0], l[1]),
-            m.min_obstacle_clearance_m,
+            m.min_obstacle_clearance_m.unwrap_or(f64::NAN),
             m.collisions
         );
         samples.push(rss);

@@ -255,7 +255,7 @@ fn bad_scenario_inputs_name_file_and_key() {
         (format!("{map}[tracking]\nxi_max = 2.0\n"), &["tracking.xi_max", "[-1, 1]"]),
         (format!("{map}[robots.groups.purple]\nradius = 0.2\n"), &["robots.groups.purple", "unknown colour"]),
         (format!("{map}[[robots.overrides]]\nradius = 0.2\n"), &["robots.overrides[0].robot", "required"]),
-        (format!("{map}{team}followers = -3\n"), &["bad.toml:5", "Followers"]),
+        (format!("{map}{team}followers = -3\n"), &["bad.toml:5", "must be ≥ 0, got -3"]),
         (format!("{map}{team}followers = 3\nspacing = 0.0\n"), &["team.spacing", "must be > 0"]),
         (format!("{map}{team}followers = [[1.0, inf]]\n"), &["team.followers[0][1]", "finite"]),
     ] {

@@ -165,7 +165,7 @@ fn wall_is_never_entered() {
         closest = closest.min(40.0 - s.leader_position()[0] - 0.25);
     }
     assert!(closest > 0.0, "the leader reached the wall: clearance {closest}");
-    assert!(s.metrics().obstacle_contacts == 0 && s.metrics().min_obstacle_clearance_m > 0.0);
+    assert!(s.metrics().obstacle_contacts == 0 && s.metrics().min_obstacle_clearance_m.is_some_and(|c| c > 0.0));
     s.set_leader_velocity([0.0, 0.0]).unwrap();
     s.run(2000);
     let gap = 40.0 - s.leader_position()[0] - 0.25;
@@ -203,7 +203,10 @@ fn differential_teams_do_not_collide() {
         s.run(s.scenario().sim.steps);
         let m = s.metrics();
         assert_eq!(m.collisions, 0, "{name}: {m:?}");
-        assert!(m.min_obstacle_clearance_m > 0.0 && m.heading_rate_rms_radps.is_some(), "{name}: {m:?}");
+        assert!(
+            m.min_obstacle_clearance_m.is_some_and(|c| c > 0.0) && m.heading_rate_rms_radps.is_some(),
+            "{name}: {m:?}"
+        );
         if name.starts_with("test09") {
             assert_eq!(m.arrived_fraction, Some(1.0), "{name}: {m:?}");
         }

@@ -253,12 +253,16 @@ fn all_finite(sim: &Simulation) -> bool {
 }
 
 fn metrics_finite(sim: &Simulation) -> Result<(), String> {
-    for (name, v) in sim.metrics().entries() {
-        // A virtual leader alone simulates no body, and the clearance over no body is +inf
-        // (reported with issue 13; not asserted either way here).
-        if sim.n_bodies() == 0 && name == "min_obstacle_clearance_m" {
-            continue;
-        }
+    let m = sim.metrics();
+    // A virtual leader alone simulates no body: no clearance is reported.
+    if (sim.n_bodies() == 0) != m.min_obstacle_clearance_m.is_none() {
+        return Err(format!(
+            "min_obstacle_clearance_m {:?} with {} bodies",
+            m.min_obstacle_clearance_m,
+            sim.n_bodies()
+        ));
+    }
+    for (name, v) in m.entries() {
         if let MetricValue::Float(x) = v {
             if !x.is_finite() {
                 return Err(format!("metric {name} = {x}"));

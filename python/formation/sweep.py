@@ -58,9 +58,16 @@ from formation._formation import METRIC_NAMES, FormationError, ScenarioError, Si
 
 __all__ = ["METRIC_NAMES", "sweep"]
 
-#: Metrics a successful run may leave out (no goal, no differential robots, < 2 bodies, one group).
+#: Metrics a successful run may leave out (no goal, no differential robots, < 2 or no bodies, one group).
 _MAY_BE_ABSENT = frozenset(
-    {"min_pair_distance_m", "arrived", "arrived_fraction", "heading_rate_rms_radps", "min_intergroup_distance_m"}
+    {
+        "min_pair_distance_m",
+        "min_obstacle_clearance_m",
+        "arrived",
+        "arrived_fraction",
+        "heading_rate_rms_radps",
+        "min_intergroup_distance_m",
+    }
 )
 
 #: What a run that the scenario refuses raises: an error row, not a failed sweep.

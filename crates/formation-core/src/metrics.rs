@@ -34,7 +34,8 @@ pub struct Metrics {
     /// Body–body contact events.
     pub collisions: u64,
     /// Smallest obstacle distance minus radius over the run (m; negative = overlap).
-    pub min_obstacle_clearance_m: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_obstacle_clearance_m: Option<f64>,
     /// Body–obstacle contact events.
     pub obstacle_contacts: u64,
     /// Mean |q_ij − d0| over active links at the end (m).
@@ -100,7 +101,7 @@ impl Metrics {
             Some(Float(self.wall_time_s)),
             self.min_pair_distance_m.map(Float),
             Some(Int(self.collisions)),
-            Some(Float(self.min_obstacle_clearance_m)),
+            self.min_obstacle_clearance_m.map(Float),
             Some(Int(self.obstacle_contacts)),
             Some(Float(self.formation_error_m)),
             self.arrived.map(Int),

@@ -222,9 +222,11 @@ fn sonar_rays(sim: &Simulation, pos: &[[f64; 2]], radii: &[f64], headings: &[f64
     if nb == 0 || bearings.len() != nb {
         return Vec::new();
     }
-    let turn = sim.scenario().robots.kind == RobotKind::Differential;
+    // Each robot's own kind: a mixed team has world-fixed and turned rings side by side.
+    let kinds = sim.kinds();
     let mut out = Vec::new();
     for (b, p) in pos.iter().enumerate() {
+        let turn = kinds[b] == RobotKind::Differential;
         for (k, bearing) in bearings.iter().enumerate() {
             let Some(&d) = readings.get(b * nb + k) else { continue };
             if !d.is_finite() {
@@ -321,6 +323,36 @@ mod tests {
         t.push([0.6, 0.0], &[[1.0, 1.7]]);
         assert_eq!(t.leader(), &[[0.0, 0.0], [0.6, 0.0]]);
         assert_eq!(t.followers()[0], vec![[1.0, 1.0], [1.0, 1.6]]);
+    }
+
+    #[test]
+    fn sonar_rays_turn_with_each_differential_robot_only() {
+        // Test 8 with follower 2 differential and turned by 1 rad: its rays start at bearing
+        // + heading on its boundary, every other robot's at the world-fixed bearings.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis");
+        let text = std::fs::read_to_string(dir.join("test08.toml")).unwrap()
+            + "\n[[robots.overrides]]\nrobot = 2\nkind = \"differential\"\nheading = 1.0\n";
+        let s = crate::Scenario::from_toml(&text, "test08.toml", &dir, &[]).unwrap();
+        let mut sim = Simulation::new(&s).unwrap();
+        sim.step();
+        let scene = Scene::from_simulation(&sim);
+        let (pos, radii, headings) = (sim.positions(), sim.radii(), sim.headings());
+        let bearings: Vec<f64> = s.sonar.bearings_deg.iter().map(|b| b.to_radians()).collect();
+        let mut turned = 0;
+        for [from, _] in &scene.sonar {
+            let b = (0..pos.len())
+                .find(|&b| ((from[0] - pos[b][0]).hypot(from[1] - pos[b][1]) - radii[b]).abs() < 1e-9)
+                .expect("a ray starts on a robot's boundary");
+            let angle = (from[1] - pos[b][1]).atan2(from[0] - pos[b][0]);
+            let offset = if b == 2 { headings[2] } else { 0.0 };
+            let matches = bearings.iter().any(|k| {
+                let d = (angle - k - offset).rem_euclid(std::f64::consts::TAU);
+                d.min(std::f64::consts::TAU - d) < 1e-9
+            });
+            assert!(matches, "robot {b}: ray at {angle} rad");
+            turned += usize::from(b == 2);
+        }
+        assert!(turned > 0 && scene.sonar.len() > turned, "both kinds have echoes");
     }
 
     #[test]

@@ -534,13 +534,38 @@ impl Default for SimConfig {
 }
 
 /// `[team] followers`: a count to place, or explicit positions.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Followers {
     /// How many to place by `layout`.
     Count(usize),
     /// Where (m).
     List(Vec<[f64; 2]>),
+}
+
+/// By hand rather than `untagged`, so that a wrong value says what is expected.
+impl<'de> Deserialize<'de> for Followers {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Followers;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a count of followers (an integer ≥ 0) or a list of [x, y] positions")
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Followers, E> {
+                usize::try_from(v).map(Followers::Count).map_err(|_| E::custom(format!("{v} followers is too many")))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Followers, E> {
+                u64::try_from(v)
+                    .map_err(|_| E::custom(format!("a count of followers must be ≥ 0, got {v}")))
+                    .and_then(|v| self.visit_u64(v))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Followers, A::Error> {
+                Vec::<[f64; 2]>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(Followers::List)
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
 /// `[team]`: overrides the map's coloured pixels.

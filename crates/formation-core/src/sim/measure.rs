@@ -82,7 +82,8 @@ impl Tracker {
             wall_time_s: self.wall_time,
             min_pair_distance_m: (n - first >= 2 && self.min_pair.is_finite()).then_some(self.min_pair),
             collisions: self.collisions,
-            min_obstacle_clearance_m: self.min_clearance,
+            // No body (a virtual leader alone): no clearance to report.
+            min_obstacle_clearance_m: (n > first).then_some(self.min_clearance),
             obstacle_contacts: self.obstacle_contacts,
             formation_error_m: if links > 0 { err / links as f64 } else { 0.0 },
             arrived,
