@@ -287,33 +287,10 @@ mod tests {
     use crate::world::grid::OccupancyGrid;
     use std::path::PathBuf;
 
-    use crate::world::test_maps_dir as maps_dir;
+    use crate::world::{Scratch, test_maps_dir as maps_dir};
 
     fn movingai(name: &str) -> PathBuf {
         maps_dir().join("movingai").join(name)
-    }
-
-    /// A scratch folder removed on drop.
-    struct Scratch(PathBuf);
-
-    impl Scratch {
-        fn new(name: &str) -> Self {
-            let dir = std::env::temp_dir().join(format!("formation-movingai-{}-{name}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&dir);
-            std::fs::create_dir_all(&dir).unwrap();
-            Self(dir)
-        }
-        fn write(&self, name: &str, content: impl AsRef<[u8]>) -> PathBuf {
-            let p = self.0.join(name);
-            std::fs::write(&p, content).unwrap();
-            p
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
     }
 
     fn expect_format(err: WorldError) -> (PathBuf, Option<usize>, String) {

@@ -706,33 +706,10 @@ mod tests {
     use super::*;
     use crate::world::grid::OccupancyGrid;
 
-    use crate::world::test_maps_dir as maps_dir;
+    use crate::world::{Scratch, test_maps_dir as maps_dir};
 
     fn ros(name: &str) -> PathBuf {
         maps_dir().join("ros").join(name)
-    }
-
-    /// A scratch folder removed on drop.
-    struct Scratch(PathBuf);
-
-    impl Scratch {
-        fn new(name: &str) -> Self {
-            let dir = std::env::temp_dir().join(format!("formation-ros-{}-{name}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&dir);
-            std::fs::create_dir_all(&dir).unwrap();
-            Self(dir)
-        }
-        fn write(&self, name: &str, content: impl AsRef<[u8]>) -> PathBuf {
-            let p = self.0.join(name);
-            std::fs::write(&p, content).unwrap();
-            p
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
     }
 
     /// Independent reading of a P5 file: header tokens split on white space after dropping
