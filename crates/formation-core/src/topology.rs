@@ -6,8 +6,9 @@
 //! the other members with the level's vehicle link, and every other robot is *unlinked*: it
 //! feels only the repulsive part of the level-1 vehicle link from them (the team's closest
 //! spacing; or nothing, with `links.unlinked = "none"`), so a group leader keeps clear of
-//! other groups' members at their spacing, not at the level-2 distance. A formation's leader may itself be a member of a formation one
-//! level up, so any depth (clusters of groups, Figure 2.18) comes from the same mechanism; the
+//! its own and other groups' members at their spacing, not at the level-2 distance (a
+//! repulsion as long as level 2's d0 made group leaders flee their groups). A formation's
+//! leader may itself be a member of a formation one level up, so any depth (clusters of groups, Figure 2.18) comes from the same mechanism; the
 //! top leader (index 0) follows the path or the operator.
 //!
 //! From a bitmap: the green followers are members of the top leader's level-1 formation;
@@ -40,8 +41,6 @@ pub struct Topology {
     pub group: Vec<f64>,
     /// Per robot: the index of its formation's leader (0 for the top leader itself).
     pub parent: Vec<usize>,
-    /// `parent` as f64, for the pair pass's lanes: a leader ignores its own members.
-    pub parent_lane: Vec<f64>,
     /// Per robot: its level's index into [`Self::levels`] (0 for the top leader).
     pub level: Vec<usize>,
     /// The links of levels 1, 2, … (ξ already scaled).
@@ -65,8 +64,6 @@ pub struct Topology {
 pub const LANE_CLASS: usize = 0;
 /// Index of [`Topology::group`] in [`Topology::lanes`].
 pub const LANE_GROUP: usize = 1;
-/// Index of [`Topology::parent_lane`] in [`Topology::lanes`].
-pub const LANE_PARENT: usize = 2;
 
 /// A topology error: the dotted key and what is wrong with it.
 pub type TopologyError = (String, String);
@@ -82,7 +79,6 @@ impl Topology {
             group: vec![0.0; n],
             class,
             parent: vec![0; n],
-            parent_lane: vec![0.0; n],
             level: vec![0; n],
             levels: vec![Level { leader, vehicle }],
             unlinked: Unlinked::Repulsive,
@@ -189,7 +185,6 @@ impl Topology {
         let mut topology = Self {
             class: member.iter().map(|m| m.map_or(-1.0, |f| f as f64)).collect(),
             group,
-            parent_lane: parent.iter().map(|&p| p as f64).collect(),
             parent,
             level,
             levels,
@@ -253,9 +248,9 @@ impl Topology {
     }
 
     /// The per-robot columns the pair pass reads four at a time, in the order of
-    /// [`LANE_CLASS`], [`LANE_GROUP`], [`LANE_PARENT`].
-    pub fn lanes(&self) -> [&[f64]; 3] {
-        [&self.class, &self.group, &self.parent_lane]
+    /// [`LANE_CLASS`], [`LANE_GROUP`].
+    pub fn lanes(&self) -> [&[f64]; 2] {
+        [&self.class, &self.group]
     }
 
     /// Whether `links.pairs` lists the links.

@@ -21,7 +21,7 @@ use wide::f64x4;
 use super::neighbours::NeighbourGrid;
 use crate::potential::{Bump, LinkParams, PotentialKind};
 use crate::scenario::Unlinked;
-use crate::topology::{LANE_CLASS, LANE_GROUP, LANE_PARENT, Topology};
+use crate::topology::{LANE_CLASS, LANE_GROUP, Topology};
 pub(crate) use crate::tracking::Link;
 
 /// What the pass reads: positions at time t and the team's links.
@@ -130,12 +130,6 @@ pub(crate) fn interaction_force(
     let parent = t.parent[i];
     let mut s = PairSum::EMPTY;
     let mut visit = |j: usize, s: &mut PairSum| {
-        if t.parent[j] == i && !t.linked(i, j) {
-            // A leader ignores its own members (see `Kernel::chunk`); they still count as near.
-            let (dx, dy) = (p.xs[j] - p.xs[i], p.ys[j] - p.ys[i]);
-            s.nearest = s.nearest.min((dx * dx + dy * dy).sqrt());
-            return;
-        }
         if t.linked(i, j) {
             let state = broken(j);
             s.dropped += u32::from(state != Link::Kept);
@@ -267,7 +261,6 @@ struct Kernel<P> {
     /// Robot i's class, group and index (GROUPS only).
     class: f64x4,
     group: f64x4,
-    me: f64x4,
     /// Whether unlinked pairs keep their repulsive part.
     repulsive: bool,
 }
@@ -295,7 +288,7 @@ impl<P: Profile> Kernel<P> {
         acc: &mut Lanes,
         x: f64x4,
         y: f64x4,
-        [class, group, parent]: [f64x4; 3],
+        [class, group]: [f64x4; 2],
         skip: f64x4,
     ) {
         const ZERO: f64x4 = f64x4::ZERO;
@@ -312,10 +305,9 @@ impl<P: Profile> Kernel<P> {
             }
         }
         if GROUPS {
-            // Unlinked robots repel or are ignored; a leader ignores its own members (as the
-            // top leader ignores the team, 2.3): they keep their distance by their leader link.
+            // Unlinked robots (a group leader's own members among them) repel or are ignored.
             let unlinked = if self.repulsive { w.simd_lt(ZERO).select(w, ZERO) } else { ZERO };
-            w = class.simd_eq(self.class).select(w, parent.simd_eq(self.me).select(ZERO, unlinked));
+            w = class.simd_eq(self.class).select(w, unlinked);
             acc.other = (skip | group.simd_eq(self.group)).select(INF4, r).fast_min(acc.other);
         }
         // `r > cutoff` rather than `r ≤ cutoff`: a NaN position propagates, as in the scalar path.
@@ -334,7 +326,7 @@ impl<P: Profile> Kernel<P> {
         acc: &mut Lanes,
         xs: &[f64],
         ys: &[f64],
-        lanes: [&[f64]; 3],
+        lanes: [&[f64]; 2],
         skips: [usize; 2],
     ) {
         let lane = f64x4::new([0.0, 1.0, 2.0, 3.0]);
@@ -351,7 +343,7 @@ impl<P: Profile> Kernel<P> {
         // `chunks_exact` so that the x and y loads carry no bounds checks.
         for (c, (x, y)) in xs.chunks_exact(4).zip(ys.chunks_exact(4)).enumerate() {
             let skip = if c == skip0 || c == skip1 { mask(c) } else { f64x4::ZERO };
-            let cols = if GROUPS { lanes.map(|v| load(v, 4 * c)) } else { [f64x4::ZERO; 3] };
+            let cols = if GROUPS { lanes.map(|v| load(v, 4 * c)) } else { [f64x4::ZERO; 2] };
             self.chunk::<BUMP, GROUPS>(acc, four(x), four(y), cols, skip);
         }
         let rest = xs.len() - 4 * full;
@@ -363,7 +355,7 @@ impl<P: Profile> Kernel<P> {
             };
             let skip = lane.simd_ge(f64x4::splat(rest as f64)) | mask(full);
             let (x0, y0) = (self.x0.to_array()[0], self.y0.to_array()[0]);
-            let cols = if GROUPS { lanes.map(|v| pad(v, -1.0)) } else { [f64x4::ZERO; 3] };
+            let cols = if GROUPS { lanes.map(|v| pad(v, -1.0)) } else { [f64x4::ZERO; 2] };
             self.chunk::<BUMP, GROUPS>(acc, pad(xs, x0), pad(ys, y0), cols, skip);
         }
     }
@@ -390,7 +382,6 @@ fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
         y0: f64x4::splat(p.ys[i]),
         class: f64x4::splat(t.class[i]),
         group: f64x4::splat(t.group[i]),
-        me: f64x4::splat(i as f64),
         repulsive: t.unlinked == Unlinked::Repulsive,
     };
     let mut acc = Lanes { fx: f64x4::ZERO, fy: f64x4::ZERO, near: INF4, other: INF4 };
@@ -405,7 +396,7 @@ fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
             for run in g.runs(i) {
                 let at = |s: usize| if run.contains(&s) { s - run.start } else { usize::MAX };
                 let r = run.clone();
-                let lanes = [&g.cols[LANE_CLASS], &g.cols[LANE_GROUP], &g.cols[LANE_PARENT]].map(|v| &v[r.clone()]);
+                let lanes = [&g.cols[LANE_CLASS], &g.cols[LANE_GROUP]].map(|v| &v[r.clone()]);
                 k.run::<BUMP, GROUPS>(&mut acc, &g.xs[r.clone()], &g.ys[r], lanes, [at(own), at(lead)]);
             }
         }
@@ -469,8 +460,8 @@ pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64;
     // The listed links, which the kernel took for unlinked: add what it left out.
     for &j in t.listed(i).iter().filter(|&&j| j != 0 && j != parent) {
         let (gx, gy, _, f) = central(&v, p.xs[j] - p.xs[i], p.ys[j] - p.ys[i], i, j);
-        // The kernel ignored i's own members and kept the repulsive part of the others.
-        if t.parent[j] == i || !(t.unlinked == Unlinked::Repulsive && repulsive_part(f)) {
+        // The kernel kept the repulsive part of every unlinked robot.
+        if !(t.unlinked == Unlinked::Repulsive && repulsive_part(f)) {
             s.force[0] += gx;
             s.force[1] += gy;
         }
@@ -542,7 +533,6 @@ mod tests {
                 let t = if pairs {
                     let mut t = topology(&mut rng, n, link, true, "repulsive");
                     t.parent.fill(0);
-                    t.parent_lane.fill(0.0);
                     t.level.fill(0);
                     t
                 } else {
