@@ -198,6 +198,7 @@ impl Simulation {
             caps: vec![None; n],
             topology: Arc::new(topology),
             neighbours: Default::default(),
+            mutual: Default::default(),
             contact_reach: 2.0 * specs.iter().map(|s| s.body.radius).fold(0.0, f64::max),
             nearest_other_group: vec![f64::INFINITY; n],
             dropped: vec![0; n],

@@ -6,6 +6,7 @@
 
 mod build;
 mod measure;
+mod mutual;
 mod neighbours;
 mod pairs;
 mod step;
@@ -27,6 +28,7 @@ use crate::world::World;
 use crate::world::distance::DistanceField;
 
 use measure::Tracker;
+use mutual::MutualPass;
 use neighbours::NeighbourGrid;
 
 /// Per-step numeric knobs (`Copy`).
@@ -93,6 +95,7 @@ pub struct Simulation {
     caps: Vec<Cap>,
     topology: Arc<Topology>,
     neighbours: NeighbourGrid,
+    mutual: MutualPass,
     /// Twice the largest radius: the distance within which two bodies can touch.
     contact_reach: f64,
     nearest_other_group: Vec<f64>,

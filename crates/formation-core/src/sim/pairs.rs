@@ -12,12 +12,15 @@
 //!   division a pair; the lanes are summed in a fixed order at the end.
 //!
 //! The candidates are every follower, or with a [`NeighbourGrid`] the followers in the 3 × 3
-//! cells around robot i. Either way each robot's sum is computed whole by one task in an
+//! cells around robot i. A flat team over all pairs takes its vehicle sums from a
+//! [`MutualPass`] instead, which evaluates each pair once (Newton's third law) with the same
+//! kernel. Either way each robot's sum is computed whole by one task in an
 //! order that depends only on the state, so results are bit-identical on any number of
 //! threads.
 
 use wide::f64x4;
 
+use super::mutual::MutualPass;
 use super::neighbours::NeighbourGrid;
 use crate::potential::{Bump, LinkParams, PotentialKind};
 use crate::scenario::Unlinked;
@@ -37,6 +40,9 @@ pub(crate) struct PairInputs<'a> {
     pub leader_is_body: bool,
     /// The neighbour grid over `xs`, `ys`, when the pass uses one.
     pub grid: Option<&'a NeighbourGrid>,
+    /// The flat team's vehicle sums, already taken pair by pair ([`MutualPass`]), when the
+    /// pass uses them.
+    pub mutual: Option<&'a MutualPass>,
 }
 
 /// The pass's result for one follower.
@@ -201,7 +207,7 @@ fn leader_term(p: &PairInputs<'_>, i: usize, target: [f64; 2], leader: &LinkPara
 
 /// The force weight `w(r) = f(r)/r` of one potential profile, four lanes at a time, so
 /// that the pair force is `w·(dx, dy)`: one division a pair and no other.
-trait Profile: Copy {
+pub(super) trait Profile: Copy + Send + Sync {
     /// `f(r)/r` where `r = √r2`. Lanes with `r2 = 0` may hold anything: the caller drops them.
     fn weight(self, r: f64x4, r2: f64x4) -> f64x4;
 }
@@ -209,7 +215,7 @@ trait Profile: Copy {
 /// V_I3: `f/r = ξ (r − d0³/r²)`. [`crate::potential::raw_magnitude`] floors r at 1e-9 m;
 /// [`interaction_force_fast`] leaves rows with a neighbour that close to the scalar path.
 #[derive(Clone, Copy)]
-struct CubicLog {
+pub(super) struct CubicLog {
     xi: f64x4,
     d03: f64x4,
 }
@@ -223,7 +229,7 @@ impl Profile for CubicLog {
 
 /// V_I1: `f/r = ξ (r − d0) / r`.
 #[derive(Clone, Copy)]
-struct Quadratic {
+pub(super) struct Quadratic {
     xi: f64x4,
     d0: f64x4,
 }
@@ -237,7 +243,7 @@ impl Profile for Quadratic {
 
 /// V_I2: `f/r = ±ξ / r` (`+` beyond d0, `−` inside it, 0 at d0 exactly).
 #[derive(Clone, Copy)]
-struct Conic {
+pub(super) struct Conic {
     xi: f64x4,
     d0: f64x4,
 }
@@ -252,12 +258,12 @@ impl Profile for Conic {
 
 /// The constants of one robot's SIMD row.
 #[derive(Clone, Copy)]
-struct Kernel<P> {
+pub(super) struct Kernel<P> {
     profile: P,
     bump: Bump,
     cut: f64x4,
-    x0: f64x4,
-    y0: f64x4,
+    pub x0: f64x4,
+    pub y0: f64x4,
     /// Robot i's class, group and index (GROUPS only).
     class: f64x4,
     group: f64x4,
@@ -267,33 +273,56 @@ struct Kernel<P> {
 
 /// Four-lane running sums: force, nearest, nearest of another group.
 #[derive(Clone, Copy)]
-struct Lanes {
-    fx: f64x4,
-    fy: f64x4,
-    near: f64x4,
+pub(super) struct Lanes {
+    pub fx: f64x4,
+    pub fy: f64x4,
+    pub near: f64x4,
     other: f64x4,
 }
 
-const INF4: f64x4 = f64x4::splat(f64::INFINITY);
+pub(super) const INF4: f64x4 = f64x4::splat(f64::INFINITY);
+
+/// A row's lane sums, `(l0 + l1) + (l2 + l3)` whatever the target's vector width.
+#[inline(always)]
+pub(super) fn lane_sum(v: f64x4) -> f64 {
+    let [l0, l1, l2, l3] = v.to_array();
+    (l0 + l1) + (l2 + l3)
+}
+
+/// The least of the four lanes.
+#[inline(always)]
+pub(super) fn lane_min(v: f64x4) -> f64 {
+    v.to_array().into_iter().fold(f64::INFINITY, |m, r| if r < m { r } else { m })
+}
+
+impl Lanes {
+    pub(super) const EMPTY: Self = Self { fx: f64x4::ZERO, fy: f64x4::ZERO, near: INF4, other: INF4 };
+}
 
 impl<P: Profile> Kernel<P> {
-    /// One chunk of four candidates; `skip` masks the lanes to leave out.
-    ///
-    /// Branch-free: the cutoff, the unlinked pairs and the skipped lanes are selects. A
-    /// neighbour closer than 1e-9 m may make its term infinite or NaN, but it also makes the
-    /// nearest distance < 1e-9, which discards the row.
+    /// Robot i's row constants, at `(x0, y0)`, for the link `link` of `profile`.
     #[inline(always)]
-    fn chunk<const BUMP: bool, const GROUPS: bool>(
-        &self,
-        acc: &mut Lanes,
-        x: f64x4,
-        y: f64x4,
-        [class, group]: [f64x4; 2],
-        skip: f64x4,
-    ) {
-        const ZERO: f64x4 = f64x4::ZERO;
+    pub(super) fn new(profile: P, link: &LinkParams, x0: f64, y0: f64) -> Self {
+        Self {
+            profile,
+            bump: link.bump.unwrap_or(Bump { a: f64::INFINITY, b: f64::INFINITY }),
+            cut: f64x4::splat(link.cutoff()),
+            x0: f64x4::splat(x0),
+            y0: f64x4::splat(y0),
+            class: f64x4::ZERO,
+            group: f64x4::ZERO,
+            repulsive: false,
+        }
+    }
+
+    /// The weights `w = f(r)/r` of four candidates at offsets `(dx, dy)` from robot i, and
+    /// their distances r; zero beyond the cutoff and in the lanes `skip` masks.
+    ///
+    /// A neighbour closer than 1e-9 m may make its weight infinite or NaN: the callers
+    /// discard a row whose nearest distance is that small.
+    #[inline(always)]
+    pub(super) fn weight<const BUMP: bool>(&self, dx: f64x4, dy: f64x4, skip: f64x4) -> (f64x4, f64x4) {
         // The same operations as the scalar path up to r, so r (and the nearest) are exact.
-        let (dx, dy) = (x - self.x0, y - self.y0);
         let r2 = dx * dx + dy * dy;
         let r = r2.sqrt();
         let mut w = self.profile.weight(r, r2);
@@ -304,14 +333,31 @@ impl<P: Profile> Kernel<P> {
                 w *= f64x4::new(r.to_array().map(|r| self.bump.value(r)));
             }
         }
+        // `r > cutoff` rather than `r ≤ cutoff`: a NaN position propagates, as in the scalar path.
+        ((r.simd_gt(self.cut) | skip).select(f64x4::ZERO, w), r)
+    }
+
+    /// One chunk of four candidates; `skip` masks the lanes to leave out.
+    ///
+    /// Branch-free: the cutoff, the unlinked pairs and the skipped lanes are selects.
+    #[inline(always)]
+    fn chunk<const BUMP: bool, const GROUPS: bool>(
+        &self,
+        acc: &mut Lanes,
+        x: f64x4,
+        y: f64x4,
+        [class, group]: [f64x4; 2],
+        skip: f64x4,
+    ) {
+        const ZERO: f64x4 = f64x4::ZERO;
+        let (dx, dy) = (x - self.x0, y - self.y0);
+        let (mut w, r) = self.weight::<BUMP>(dx, dy, skip);
         if GROUPS {
             // Unlinked robots (a group leader's own members among them) repel or are ignored.
             let unlinked = if self.repulsive { w.simd_lt(ZERO).select(w, ZERO) } else { ZERO };
             w = class.simd_eq(self.class).select(w, unlinked);
             acc.other = (skip | group.simd_eq(self.group)).select(INF4, r).fast_min(acc.other);
         }
-        // `r > cutoff` rather than `r ≤ cutoff`: a NaN position propagates, as in the scalar path.
-        let w = (r.simd_gt(self.cut) | skip).select(ZERO, w);
         acc.fx += w * dx;
         acc.fy += w * dy;
         acc.near = skip.select(INF4, r).fast_min(acc.near);
@@ -372,19 +418,14 @@ fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
     profile: P,
     link: &LinkParams,
 ) -> Option<(f64, f64, f64, f64)> {
-    const FLOOR: f64 = 1e-9;
     let t = p.topology;
     let k = Kernel {
-        profile,
-        bump: link.bump.unwrap_or(Bump { a: f64::INFINITY, b: f64::INFINITY }),
-        cut: f64x4::splat(link.cutoff()),
-        x0: f64x4::splat(p.xs[i]),
-        y0: f64x4::splat(p.ys[i]),
         class: f64x4::splat(t.class[i]),
         group: f64x4::splat(t.group[i]),
         repulsive: t.unlinked == Unlinked::Repulsive,
+        ..Kernel::new(profile, link, p.xs[i], p.ys[i])
     };
-    let mut acc = Lanes { fx: f64x4::ZERO, fy: f64x4::ZERO, near: INF4, other: INF4 };
+    let mut acc = Lanes::EMPTY;
     let parent = t.parent[i];
     match p.grid {
         None => {
@@ -401,16 +442,59 @@ fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
             }
         }
     }
-    let min = |v: f64x4| v.to_array().into_iter().fold(f64::INFINITY, |m, r| if r < m { r } else { m });
-    let nearest = min(acc.near);
+    let nearest = lane_min(acc.near);
     if nearest < FLOOR {
         return None;
     }
-    let sum = |v: f64x4| {
-        let [l0, l1, l2, l3] = v.to_array();
-        (l0 + l1) + (l2 + l3)
-    };
-    Some((sum(acc.fx), sum(acc.fy), nearest, min(acc.other)))
+    Some((lane_sum(acc.fx), lane_sum(acc.fy), nearest, lane_min(acc.other)))
+}
+
+/// Rows with a neighbour closer than this (m) are left to the scalar path.
+pub(super) const FLOOR: f64 = 1e-9;
+
+/// A computation generic over the pair profile and the bump's presence, which
+/// [`with_profile`] monomorphises.
+pub(super) trait ForProfile {
+    type Output;
+    fn run<P: Profile, const BUMP: bool>(self, profile: P) -> Self::Output;
+}
+
+/// Runs `f` with the profile of `link`: one `match`, six monomorphised copies of `f`, none
+/// with a dispatch inside. `None` for a leader-link kind (navigation), which has no profile
+/// between vehicles (validation refuses it there).
+#[inline]
+pub(super) fn with_profile<F: ForProfile>(link: &LinkParams, f: F) -> Option<F::Output> {
+    let (xi, d0) = (f64x4::splat(link.xi), f64x4::splat(link.d0));
+    let d03 = f64x4::splat(link.d0 * link.d0 * link.d0);
+    Some(match (link.kind, link.bump.is_some()) {
+        (PotentialKind::CubicLog, false) => f.run::<_, false>(CubicLog { xi, d03 }),
+        (PotentialKind::CubicLog, true) => f.run::<_, true>(CubicLog { xi, d03 }),
+        (PotentialKind::Quadratic, false) => f.run::<_, false>(Quadratic { xi, d0 }),
+        (PotentialKind::Quadratic, true) => f.run::<_, true>(Quadratic { xi, d0 }),
+        (PotentialKind::Conic, false) => f.run::<_, false>(Conic { xi, d0 }),
+        (PotentialKind::Conic, true) => f.run::<_, true>(Conic { xi, d0 }),
+        (PotentialKind::Navigation, _) => return None,
+    })
+}
+
+/// Robot i's row, as a [`ForProfile`]: [`simd_row`] with the topology's lanes read only
+/// when the team is not flat.
+struct Row<'a, 'p> {
+    p: &'a PairInputs<'p>,
+    i: usize,
+    link: &'a LinkParams,
+}
+
+impl ForProfile for Row<'_, '_> {
+    type Output = Option<(f64, f64, f64, f64)>;
+    #[inline(always)]
+    fn run<P: Profile, const BUMP: bool>(self, profile: P) -> Self::Output {
+        if self.p.topology.is_flat() {
+            simd_row::<P, BUMP, false>(self.p, self.i, profile, self.link)
+        } else {
+            simd_row::<P, BUMP, true>(self.p, self.i, profile, self.link)
+        }
+    }
 }
 
 /// [`interaction_force`] with no link broken (`|_| Link::Kept`, tracking off), by the SIMD
@@ -431,25 +515,9 @@ pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64;
         return interaction_force(p, i, target, leader, |_| Link::Kept);
     }
     let v = t.links_of(i).vehicle;
-    let (xi4, d0) = (f64x4::splat(v.xi), f64x4::splat(v.d0));
-    let d03 = f64x4::splat(v.d0 * v.d0 * v.d0);
-    let cubic = CubicLog { xi: xi4, d03 };
-    let (quadratic, conic) = (Quadratic { xi: xi4, d0 }, Conic { xi: xi4, d0 });
-    let sums = match (v.kind, v.bump.is_some(), t.is_flat()) {
-        (PotentialKind::CubicLog, false, true) => simd_row::<_, false, false>(p, i, cubic, &v),
-        (PotentialKind::CubicLog, true, true) => simd_row::<_, true, false>(p, i, cubic, &v),
-        (PotentialKind::CubicLog, false, false) => simd_row::<_, false, true>(p, i, cubic, &v),
-        (PotentialKind::CubicLog, true, false) => simd_row::<_, true, true>(p, i, cubic, &v),
-        (PotentialKind::Quadratic, false, true) => simd_row::<_, false, false>(p, i, quadratic, &v),
-        (PotentialKind::Quadratic, true, true) => simd_row::<_, true, false>(p, i, quadratic, &v),
-        (PotentialKind::Quadratic, false, false) => simd_row::<_, false, true>(p, i, quadratic, &v),
-        (PotentialKind::Quadratic, true, false) => simd_row::<_, true, true>(p, i, quadratic, &v),
-        (PotentialKind::Conic, false, true) => simd_row::<_, false, false>(p, i, conic, &v),
-        (PotentialKind::Conic, true, true) => simd_row::<_, true, false>(p, i, conic, &v),
-        (PotentialKind::Conic, false, false) => simd_row::<_, false, true>(p, i, conic, &v),
-        (PotentialKind::Conic, true, false) => simd_row::<_, true, true>(p, i, conic, &v),
-        // A leader-link kind only (validation refuses it between vehicles): no fast path.
-        (PotentialKind::Navigation, _, _) => None,
+    let sums = match p.mutual {
+        Some(m) => m.row(i),
+        None => with_profile(&v, Row { p, i, link: &v }).flatten(),
     };
     // A neighbour closer than 1e-9 m (or no fast path): the scalar path, whole.
     let Some((fx, fy, nearest, other)) = sums else {
@@ -539,7 +607,8 @@ mod tests {
                     flat(n, link)
                 };
                 for fast in [false, true] {
-                    let p = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None };
+                    let p =
+                        PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None, mutual: None };
                     let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
                     for i in 1..n {
                         let s = if fast {
@@ -608,7 +677,8 @@ mod tests {
                             2 => topology(&mut rng, n, link, false, "none"),
                             _ => topology(&mut rng, n, link, true, "repulsive"),
                         };
-                        let all = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body, grid: None };
+                        let all =
+                            PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body, grid: None, mutual: None };
                         assert!(grid.rebuild(&xs, &ys, &t.lanes(), t.vehicle_reach()) || n < 2);
                         let gridded = PairInputs { grid: (n >= 2).then_some(&grid), ..all };
                         for i in 1..n {
@@ -672,7 +742,7 @@ mod tests {
                 let name = if unlinked == Unlinked::Repulsive { "repulsive" } else { "none" };
                 let t = with_colours(&[None, None, Some(0)], link, &[], name);
                 assert!(!t.linked(1, 2));
-                let p = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None };
+                let p = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None, mutual: None };
                 let f = interaction_force_fast(&p, 1, [xs[0], ys[0]], &zero).force;
                 let g = interaction_force(&p, 1, [xs[0], ys[0]], &zero, |_| Link::Kept).force;
                 if repels && unlinked == Unlinked::Repulsive {

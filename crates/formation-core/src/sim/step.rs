@@ -100,6 +100,12 @@ impl Simulation {
             self.track_log.push([self.pair_x[0], self.pair_y[0]]);
         }
         let use_grid = self.rebuild_neighbours();
+        // A flat team over all pairs with no link to break: each pair once (Newton III).
+        let t = &*self.topology;
+        let mutual = track.mode == TrackingMode::Off
+            && !use_grid
+            && t.is_flat()
+            && self.mutual.run(&self.pair_x, &self.pair_y, &t.levels[0].vehicle);
         {
             let hv = &self.hp_velocity;
             let xs: &[f64] = &self.pair_x;
@@ -111,6 +117,7 @@ impl Simulation {
                 topology,
                 leader_is_body: self.leader_is_body,
                 grid: use_grid.then_some(&self.neighbours),
+                mutual: mutual.then_some(&self.mutual),
             };
             let (repulsion, bodies, heading) = (&self.repulsion, &self.bodies, &self.state.heading);
             let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);

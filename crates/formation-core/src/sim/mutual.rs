@@ -1,0 +1,330 @@
+//! The all-pairs pass of a flat team by Newton's third law: the interaction forces are
+//! central and equal in magnitude both ways (thesis 2.2, eq. 2.13: `F_ji = −F_ij` for a
+//! shared link), so each unordered pair of followers is evaluated once, its force added to
+//! one robot and taken from the other. That halves the square roots and divisions of
+//! [`super::pairs::interaction_force_fast`]'s rows, which bound it.
+//!
+//! Deterministic on any number of threads: the rows are cut into a fixed number of blocks of
+//! about equal pair counts (a function of N alone); each block is one task that sums into its
+//! own buffers in row order, and the blocks' buffers are added in block order.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+use wide::f64x4;
+
+use super::pairs::{FLOOR, ForProfile, INF4, Kernel, Lanes, Profile, lane_min, lane_sum, with_profile};
+use crate::potential::LinkParams;
+
+/// Blocks a pass is cut into at most: enough for two threads to balance, few enough that
+/// their buffers and their final sum stay small beside the N²/2 pairs.
+const MAX_BLOCKS: usize = 16;
+/// Followers a block has at least: a smaller team runs in fewer blocks.
+const MIN_BLOCK_ROWS: usize = 128;
+/// Followers an O(1)-a-follower task of the final sum takes at least.
+const SUM_TASK: usize = 4096;
+
+/// Force and nearest distance sums, one entry a follower.
+#[derive(Debug, Clone, Default)]
+struct Sums {
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    near: Vec<f64>,
+}
+
+impl Sums {
+    /// `n` entries of nothing (no force, no neighbour), reusing the buffers.
+    fn reset(&mut self, n: usize) {
+        for (v, empty) in [(&mut self.fx, 0.0), (&mut self.fy, 0.0), (&mut self.near, f64::INFINITY)] {
+            v.clear();
+            v.resize(n, empty);
+        }
+    }
+}
+
+/// The vehicle sums of every follower of a flat team, computed pair by pair; buffers that
+/// only grow, reused every step.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct MutualPass {
+    /// The blocks' first rows, then N: block b is the followers `starts[b]..starts[b + 1]`.
+    starts: Vec<usize>,
+    /// Block b's sums over the followers `starts[b]..N` (its rows and their partners).
+    blocks: Vec<Sums>,
+    /// The team's sums, follower k (robot k + 1) at k.
+    total: Sums,
+}
+
+impl MutualPass {
+    /// Sums the vehicle link `link` over every pair of followers at `xs[1..]`, `ys[1..]`
+    /// (the leader, at 0, is not in the pass); false, with nothing computed, when `link` has
+    /// no SIMD profile.
+    pub fn run(&mut self, xs: &[f64], ys: &[f64], link: &LinkParams) -> bool {
+        let (xs, ys) = (&xs[1..], &ys[1..]);
+        let n = xs.len();
+        self.split(n);
+        for (b, sums) in self.blocks.iter_mut().enumerate() {
+            sums.reset(n - self.starts[b]);
+        }
+        let pass = Pass { xs, ys, link, starts: &self.starts, blocks: &mut self.blocks };
+        if with_profile(link, pass).is_none() {
+            return false;
+        }
+        self.total.reset(n);
+        let (starts, blocks) = (&self.starts, &self.blocks);
+        (&mut self.total.fx, &mut self.total.fy, &mut self.total.near)
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(SUM_TASK)
+            .for_each(|(k, (fx, fy, near))| {
+                // Blocks in order; block b holds followers from its first row on.
+                for (sums, &start) in blocks.iter().zip(starts).take_while(|&(_, &start)| start <= k) {
+                    *fx += sums.fx[k - start];
+                    *fy += sums.fy[k - start];
+                    *near = near.min(sums.near[k - start]);
+                }
+            });
+        true
+    }
+
+    /// Robot i's vehicle sums `(fx, fy, nearest, nearest of another group)` from the last
+    /// [`MutualPass::run`]; `None` when it has a neighbour closer than 1e-9 m, which the
+    /// scalar path takes instead (coincident robots, the cubic-log floor).
+    #[inline]
+    pub fn row(&self, i: usize) -> Option<(f64, f64, f64, f64)> {
+        let k = i - 1;
+        let near = self.total.near[k];
+        (near >= FLOOR).then(|| (self.total.fx[k], self.total.fy[k], near, f64::INFINITY))
+    }
+
+    /// Cuts `n` followers' rows (row k has the `n − 1 − k` pairs k < j) into blocks of about
+    /// equal pair counts; kept while n does not change.
+    fn split(&mut self, n: usize) {
+        if self.starts.last() == Some(&n) {
+            return;
+        }
+        let blocks = (n / MIN_BLOCK_ROWS).clamp(1, MAX_BLOCKS);
+        let total = n * n.saturating_sub(1) / 2;
+        self.starts.clear();
+        self.starts.push(0);
+        let mut before = 0;
+        for k in 0..n {
+            if self.starts.len() < blocks && before * blocks >= total * self.starts.len() && k > 0 {
+                self.starts.push(k);
+            }
+            before += n - 1 - k;
+        }
+        self.starts.push(n);
+        self.blocks.resize_with(self.starts.len() - 1, Sums::default);
+    }
+}
+
+/// The blocks of one pass, as a [`ForProfile`].
+struct Pass<'a> {
+    xs: &'a [f64],
+    ys: &'a [f64],
+    link: &'a LinkParams,
+    starts: &'a [usize],
+    blocks: &'a mut [Sums],
+}
+
+impl ForProfile for Pass<'_> {
+    type Output = ();
+    fn run<P: Profile, const BUMP: bool>(self, profile: P) {
+        let Self { xs, ys, link, starts, blocks } = self;
+        blocks.par_iter_mut().enumerate().for_each(|(b, sums)| {
+            block::<P, BUMP>(profile, link, xs, ys, starts[b]..starts[b + 1], sums);
+        });
+    }
+}
+
+/// The rows `rows`, each against its partners after it, into `out` (indexed from
+/// `rows.start`). The last partial chunk of a row is padded with the row's own position and
+/// masked.
+fn block<P: Profile, const BUMP: bool>(
+    profile: P,
+    link: &LinkParams,
+    xs: &[f64],
+    ys: &[f64],
+    rows: Range<usize>,
+    out: &mut Sums,
+) {
+    let start = rows.start;
+    for k in rows {
+        let (x0, y0) = (xs[k], ys[k]);
+        let kernel = Kernel::new(profile, link, x0, y0);
+        let mut acc = Lanes::EMPTY;
+        let from = k + 1 - start;
+        let (fx, fy, near) = (&mut out.fx[from..], &mut out.fy[from..], &mut out.near[from..]);
+        let full = (xs.len() - k - 1) / 4 * 4;
+        let (xc, x_rest) = xs[k + 1..].split_at(full);
+        let (yc, y_rest) = ys[k + 1..].split_at(full);
+        let (fxc, fx_rest) = fx.split_at_mut(full);
+        let (fyc, fy_rest) = fy.split_at_mut(full);
+        let (nc, n_rest) = near.split_at_mut(full);
+        // `chunks_exact` so that the loads and stores carry no bounds checks.
+        let react = fxc.chunks_exact_mut(4).zip(fyc.chunks_exact_mut(4)).zip(nc.chunks_exact_mut(4));
+        for ((x, y), ((rx, ry), rn)) in xc.chunks_exact(4).zip(yc.chunks_exact(4)).zip(react) {
+            pair::<P, BUMP>(&kernel, &mut acc, [x, y], [rx, ry, rn], f64x4::ZERO);
+        }
+        let rest = x_rest.len();
+        if rest > 0 {
+            let pad = |v: &[f64], fill: f64| {
+                let mut a = [fill; 4];
+                a[..rest].copy_from_slice(v);
+                a
+            };
+            let (x, y) = (pad(x_rest, x0), pad(y_rest, y0));
+            let mut react = [pad(fx_rest, 0.0), pad(fy_rest, 0.0), pad(n_rest, f64::INFINITY)];
+            let skip = f64x4::new([0.0, 1.0, 2.0, 3.0]).simd_ge(f64x4::splat(rest as f64));
+            let [rx, ry, rn] = &mut react;
+            pair::<P, BUMP>(&kernel, &mut acc, [&x, &y], [rx, ry, rn], skip);
+            for (v, r) in [fx_rest, fy_rest, n_rest].into_iter().zip(&react) {
+                v.copy_from_slice(&r[..rest]);
+            }
+        }
+        let own = k - start;
+        out.fx[own] += lane_sum(acc.fx);
+        out.fy[own] += lane_sum(acc.fy);
+        out.near[own] = out.near[own].min(lane_min(acc.near));
+    }
+}
+
+/// One chunk of four partners j of robot k: their pair forces added to k's running sums and
+/// taken from theirs, the distance to both nearest ones; `skip` masks lanes to leave out.
+#[inline(always)]
+fn pair<P: Profile, const BUMP: bool>(
+    kernel: &Kernel<P>,
+    acc: &mut Lanes,
+    [x, y]: [&[f64]; 2],
+    [fx, fy, near]: [&mut [f64]; 3],
+    skip: f64x4,
+) {
+    let four = |v: &[f64]| f64x4::new([v[0], v[1], v[2], v[3]]);
+    let (dx, dy) = (four(x) - kernel.x0, four(y) - kernel.y0);
+    let (w, r) = kernel.weight::<BUMP>(dx, dy, skip);
+    let (gx, gy) = (w * dx, w * dy);
+    let r = skip.select(INF4, r);
+    acc.fx += gx;
+    acc.fy += gy;
+    acc.near = r.fast_min(acc.near);
+    fx.copy_from_slice(&(four(fx) - gx).to_array());
+    fy.copy_from_slice(&(four(fy) - gy).to_array());
+    near.copy_from_slice(&r.fast_min(four(near)).to_array());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::potential::{Bump, PotentialKind};
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn blocks_cover_every_row_once_with_balanced_pairs() {
+        let mut m = MutualPass::default();
+        for n in [0, 1, 2, 5, 127, 128, 300, 1000, 4096, 10_001] {
+            m.split(n);
+            let s = &m.starts;
+            assert_eq!((s[0], *s.last().unwrap()), (0, n), "n={n}");
+            assert!(s.windows(2).all(|w| w[0] < w[1] || n == 0), "n={n}: {s:?}");
+            assert_eq!(s.len() - 1, (n / MIN_BLOCK_ROWS).clamp(1, MAX_BLOCKS), "n={n}");
+            let pairs = |r: Range<usize>| r.map(|k| n - 1 - k).sum::<usize>() as f64;
+            let even = pairs(0..n) / (s.len() - 1) as f64;
+            for w in s.windows(2) {
+                assert!((pairs(w[0]..w[1]) - even).abs() <= n as f64, "n={n}: {s:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn pair_by_pair_sums_are_the_rows_sums() {
+        // Against the direct sum over j ≠ i of every term, scalar: forces to 1e-12 of the
+        // terms' magnitudes, nearest distances exactly; every remainder mod 4, blocks of
+        // every size, pairs beyond the cutoff and in the bump's band, a coincident pair.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let mut m = MutualPass::default();
+        for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
+            for bump in [None, Some(Bump { a: 9.0, b: 12.0 })] {
+                for n in [2, 3, 4, 5, 6, 7, 9, 130, 259, 700] {
+                    let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
+                    let spread = (n as f64).sqrt() * 2.0;
+                    let mut xs: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+                    let mut ys: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+                    if n > 6 {
+                        (xs[5], ys[5]) = (xs[2], ys[2]);
+                    }
+                    assert!(m.run(&xs, &ys, &link));
+                    for i in 1..n {
+                        let (mut fx, mut fy, mut near, mut scale) = (0.0, 0.0, f64::INFINITY, 0.0);
+                        for j in (1..n).filter(|&j| j != i) {
+                            let (dx, dy) = (xs[j] - xs[i], ys[j] - ys[i]);
+                            let r = (dx * dx + dy * dy).sqrt(); // as the kernel: the nearest is exact
+                            near = near.min(r);
+                            if r > 0.0 {
+                                let f = link.magnitude(r);
+                                (fx, fy, scale) = (fx + f * dx / r, fy + f * dy / r, scale + f.abs());
+                            }
+                        }
+                        let what = format!("{kind:?} {bump:?} n={n} i={i}");
+                        match m.row(i) {
+                            Some((gx, gy, g_near, other)) => {
+                                let tol = 1e-12 * scale;
+                                assert!(
+                                    (gx - fx).abs() <= tol && (gy - fy).abs() <= tol,
+                                    "{what}: {gx} {gy} vs {fx} {fy}"
+                                );
+                                assert_eq!((g_near, other), (near, f64::INFINITY), "{what}");
+                            }
+                            None => assert!(near < FLOOR, "{what}: fallback without a close pair"),
+                        }
+                    }
+                    if n > 6 {
+                        assert!(m.row(2).is_none() && m.row(5).is_none(), "the coincident pair falls back");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn pair_by_pair_forces_sum_to_zero() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+        let n = 333;
+        let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-20.0..20.0)).collect();
+        let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-20.0..20.0)).collect();
+        let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 30.0, bump: None };
+        let mut m = MutualPass::default();
+        assert!(m.run(&xs, &ys, &link));
+        let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
+        for i in 1..n {
+            let (fx, fy, _, _) = m.row(i).expect("no close pair");
+            (sx, sy, scale) = (sx + fx, sy + fy, scale + fx.abs() + fy.abs());
+        }
+        assert!(scale > 1.0 && sx.abs() <= 1e-12 * scale && sy.abs() <= 1e-12 * scale, "({sx}, {sy}) of {scale}");
+    }
+
+    #[test]
+    fn pair_by_pair_sums_do_not_depend_on_the_thread_count() {
+        // 1 000 followers: 7 blocks, split across 1, 2 and 3 threads.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(6);
+        let n = 1001;
+        let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
+        let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
+        let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 40.0, bump: None };
+        let sums = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+            let mut m = MutualPass::default();
+            pool.install(|| assert!(m.run(&xs, &ys, &link)));
+            assert!(m.blocks.len() > 2);
+            (1..n).map(|i| m.row(i).map(|(fx, fy, near, _)| [fx, fy, near].map(f64::to_bits))).collect::<Vec<_>>()
+        };
+        let one = sums(1);
+        assert_eq!(one, sums(2));
+        assert_eq!(one, sums(3));
+    }
+
+    #[test]
+    fn navigation_has_no_pair_profile() {
+        let link = LinkParams { kind: PotentialKind::Navigation, xi: 1.0, d0: 1.0, d1: 10.0, bump: None };
+        assert!(!MutualPass::default().run(&[0.0, 1.0, 2.0], &[0.0; 3], &link));
+    }
+}
