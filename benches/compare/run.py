@@ -266,6 +266,7 @@ def plot(results: dict, sizes, floors, path: str) -> str:
         ns = [n for n in sizes if n in row]
         ax.loglog(ns, [row[n]["ms"] for n in ns], "o-", label=name)
     ax.loglog(list(sizes), [floors[n] * 1e3 for n in sizes], "k--", label="floor (1 sqrt + 1 div a pair, AVX2)")
+    ax.loglog(list(sizes), [floors[n] * 0.5e3 for n in sizes], "k:", label="floor½ (each pair once: Newton III)")
     ax.set_xlabel("followers N")
     ax.set_ylabel("ms per step")
     ax.set_xticks(list(sizes), [str(n) for n in sizes])
@@ -347,7 +348,7 @@ def main() -> None:
     cols = [c for c in names if c != "engine"]
     head = f"{'N':>6} | {'engine':>9} | " + " | ".join(f"{c:>12}" for c in cols)
     head += " | " + " | ".join(f"{'eng/' + c:>14}" for c in cols if c != "engine+sonar")
-    head += f" | {'floor':>8} | {'eng/floor':>9}"
+    head += f" | {'floor':>8} | {'eng/floor':>9} | {'eng/floor½':>10}"
     print("\nms per step (median); ratios are engine time / other time (< 1: the engine is faster)")
     print(head)
     print("-" * len(head))
@@ -355,7 +356,7 @@ def main() -> None:
         e = results["engine"][n]["ms"] if "engine" in results else float("nan")
         row = f"{n:>6} | {e:>9.2f} | " + " | ".join(f"{results[c][n]['ms']:>12.2f}" for c in cols)
         row += " | " + " | ".join(f"{e / results[c][n]['ms']:>14.2f}" for c in cols if c != "engine+sonar")
-        row += f" | {floors[n] * 1e3:>8.2f} | {floors[n] * 1e3 / e:>9.1%}"
+        row += f" | {floors[n] * 1e3:>8.2f} | {floors[n] * 1e3 / e:>9.1%} | {floors[n] * 0.5e3 / e:>10.1%}"
         print(row)
     print("\ncycles per pair and core used (t · cores · GHz / N²; NumPy uses one core, the rest all):")
     print(f"{'N':>6} | " + " | ".join(f"{c:>12}" for c in names) + f" | {'floor':>8}")
@@ -365,7 +366,8 @@ def main() -> None:
     print(
         f"\nfloor = N² · (sqrt + div) / (cores · GHz) = N² · ({fl['sqrt_pd']:.2f} + {fl['div_pd']:.2f}) cycles "
         f"/ ({cores} · {fl['ghz']:.2f} GHz) = N² · {(fl['sqrt_pd'] + fl['div_pd']) / (cores * fl['ghz']):.3f} ns; "
-        f"eng/floor is the engine's achieved fraction of it"
+        f"eng/floor is the engine's achieved fraction of it; floor½ is a symmetric pass's (Newton's third "
+        f"law: N²/2 pairs, one sqrt and one division each), which the engine runs for a flat team"
     )
     print(f"load average: {load0[0]:.2f} before, {load1[0]:.2f} after")
     print(plot(results, args.sizes, floors, args.png))
