@@ -11,8 +11,30 @@
 
 use std::ops::Range;
 
+use rayon::prelude::*;
+
 /// The most cells per follower: a sparse team gets wider cells instead of an empty grid.
 const CELLS_PER_ROBOT: usize = 4;
+
+/// Followers a rayon task of the rebuild takes at least (below twice this the rebuild runs
+/// on the calling thread: the passes are a few nanoseconds a robot).
+const REBUILD_TASK: usize = 4096;
+
+/// A running bounding box of positions.
+#[derive(Clone, Copy)]
+struct Bounds([f64; 2], [f64; 2]);
+
+impl Bounds {
+    fn empty() -> Self {
+        Self([f64::INFINITY; 2], [f64::NEG_INFINITY; 2])
+    }
+    fn add(self, (&x, &y): (&f64, &f64)) -> Self {
+        self.merge(Self([x, y], [x, y]))
+    }
+    fn merge(self, o: Self) -> Self {
+        Self([self.0[0].min(o.0[0]), self.0[1].min(o.0[1])], [self.1[0].max(o.1[0]), self.1[1].max(o.1[1])])
+    }
+}
 
 /// Followers (rows 1…n) binned by cell, with sorted copies of the columns the pair pass reads.
 #[derive(Debug, Clone, Default)]
@@ -47,11 +69,14 @@ impl NeighbourGrid {
         if n < 2 || !(reach.is_finite() && reach > 0.0) {
             return false;
         }
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for (&x, &y) in xs[1..].iter().zip(&ys[1..]) {
-            lo = [lo[0].min(x), lo[1].min(y)];
-            hi = [hi[0].max(x), hi[1].max(y)];
-        }
+        // NaN positions drop out of the box (f64::min/max ignore them), so any grouping of
+        // the min/max gives the serial loop's bits.
+        let Bounds(lo, hi) = xs[1..]
+            .par_iter()
+            .zip(&ys[1..])
+            .with_min_len(REBUILD_TASK)
+            .fold(Bounds::empty, Bounds::add)
+            .reduce(Bounds::empty, Bounds::merge);
         if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
             return false;
         }
@@ -70,45 +95,49 @@ impl NeighbourGrid {
         let cells = self.nx * self.ny;
         self.start.clear();
         self.start.resize(cells + 1, 0);
-        self.cell_of.clear();
-        for (&x, &y) in xs[1..].iter().zip(&ys[1..]) {
-            let cx = (((x - lo[0]) / cell) as usize).min(self.nx - 1);
-            let cy = (((y - lo[1]) / cell) as usize).min(self.ny - 1);
-            let c = cy * self.nx + cx;
-            self.cell_of.push(c as u32);
-            self.start[c + 1] += 1;
+        let (nx, ny) = (self.nx, self.ny);
+        self.cell_of.resize(followers, 0);
+        self.cell_of.par_iter_mut().zip(&xs[1..]).zip(&ys[1..]).with_min_len(REBUILD_TASK).for_each(|((c, &x), &y)| {
+            let cx = (((x - lo[0]) / cell) as usize).min(nx - 1);
+            let cy = (((y - lo[1]) / cell) as usize).min(ny - 1);
+            *c = (cy * nx + cx) as u32;
+        });
+        for &c in &self.cell_of {
+            self.start[c as usize + 1] += 1;
         }
         for c in 0..cells {
             self.start[c + 1] += self.start[c];
         }
-        self.cols.resize(cols.len(), Vec::new());
-        for v in [&mut self.xs, &mut self.ys].into_iter().chain(self.cols.iter_mut()) {
-            v.resize(followers, 0.0);
-        }
         self.order.resize(followers, 0);
         self.slot.resize(n, 0);
         // Stable placement, `start[c]` serving as cell c's write cursor; after it, `start[c]`
-        // holds the end of cell c, so the starts are shifted back by one cell.
-        for k in 0..followers {
-            let c = self.cell_of[k] as usize;
-            let s = self.start[c] as usize;
-            self.start[c] += 1;
-            let row = k + 1;
-            (self.xs[s], self.ys[s]) = (xs[row], ys[row]);
-            for (sorted, col) in self.cols.iter_mut().zip(cols) {
-                sorted[s] = col[row];
-            }
-            self.order[s] = row as u32;
-            self.slot[row] = s as u32;
+        // holds the end of cell c, so the starts are shifted back by one cell. Only the
+        // permutation is placed here; the columns are gathered through it in parallel.
+        for (k, &c) in self.cell_of.iter().enumerate() {
+            let s = self.start[c as usize] as usize;
+            self.start[c as usize] += 1;
+            self.order[s] = (k + 1) as u32;
+            self.slot[k + 1] = s as u32;
         }
-        for c in (1..=cells).rev() {
-            self.start[c] = self.start[c - 1];
-        }
+        self.start.copy_within(0..cells, 1);
         self.start[0] = 0;
-        self.candidates = 0;
-        for row in 1..n {
-            self.candidates += self.runs(row).iter().map(|r| r.len() as u64).sum::<u64>();
+        self.cols.resize(cols.len(), Vec::new());
+        let order = &self.order;
+        for (sorted, col) in [&mut self.xs, &mut self.ys]
+            .into_iter()
+            .chain(self.cols.iter_mut())
+            .zip([xs, ys].into_iter().chain(cols.iter().copied()))
+        {
+            sorted.resize(followers, 0.0);
+            sorted.par_iter_mut().zip(order).with_min_len(REBUILD_TASK).for_each(|(v, &row)| *v = col[row as usize]);
         }
+        let this = &*self;
+        let candidates = (1..n)
+            .into_par_iter()
+            .with_min_len(REBUILD_TASK)
+            .map(|row| this.runs(row).iter().map(|r| r.len() as u64).sum::<u64>())
+            .sum();
+        self.candidates = candidates;
         true
     }
 
@@ -164,6 +193,42 @@ mod tests {
             assert_eq!(grid.candidates(), total as u64);
         }
         assert!(!grid.rebuild(&[0.0, f64::NAN], &[0.0, 0.0], &[], 1.0));
+    }
+
+    /// A team large enough that the rebuild splits into rayon tasks: the grid is the stable
+    /// counting sort by cell, the same on one thread and on two.
+    #[test]
+    fn a_large_rebuild_is_the_stable_sort_by_cell_on_any_thread_count() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        let n = 5 * REBUILD_TASK;
+        let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-60.0..60.0)).collect();
+        let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-40.0..40.0)).collect();
+        let lane: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let build = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut grid = NeighbourGrid::default();
+                assert!(grid.rebuild(&xs, &ys, &[&lane], 1.5));
+                grid
+            })
+        };
+        let grid = build(1);
+        let key = |s: usize| (grid.cell_of[grid.order[s] as usize - 1], grid.order[s]);
+        assert!((1..n - 1).all(|s| key(s - 1) < key(s)), "not sorted by (cell, row)");
+        let mut serial = 0;
+        for row in 1..n {
+            let s = grid.slot[row] as usize;
+            assert_eq!(grid.order[s] as usize, row);
+            assert_eq!((grid.xs[s], grid.ys[s], grid.cols[0][s]), (xs[row], ys[row], lane[row]));
+            serial += grid.runs(row).iter().map(|r| r.len() as u64).sum::<u64>();
+        }
+        assert_eq!(grid.candidates(), serial);
+        let two = build(2);
+        assert_eq!(
+            (&two.order, &two.slot, &two.start, &two.xs, &two.ys),
+            (&grid.order, &grid.slot, &grid.start, &grid.xs, &grid.ys)
+        );
+        assert_eq!(two.candidates(), grid.candidates());
     }
 
     #[test]
