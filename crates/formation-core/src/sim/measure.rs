@@ -1,5 +1,7 @@
 //! Metric bookkeeping during a run: pair distances, contacts, clearance, speeds.
 
+use rayon::prelude::*;
+
 use super::Simulation;
 use super::neighbours::NeighbourGrid;
 use crate::metrics::{CONTACT_HYSTERESIS, Metrics};
@@ -12,6 +14,8 @@ pub(crate) struct Tracker {
     next_contacts: Vec<(u32, u32)>,
     candidates: Vec<usize>,
     binned: Vec<((i64, i64), usize)>,
+    /// The contact search's output, one buffer a fixed piece of `binned`.
+    pieces: Vec<Vec<(u32, u32)>>,
     collisions: u64,
     min_clearance: f64,
     obstacle_contact: Vec<bool>,
@@ -37,6 +41,7 @@ impl Tracker {
             next_contacts: Vec::new(),
             candidates: Vec::new(),
             binned: Vec::new(),
+            pieces: Vec::new(),
             collisions: 0,
             min_clearance: initial_clearance,
             obstacle_contact: vec![false; n],
@@ -110,82 +115,199 @@ impl Simulation {
     }
 
     /// Folds the state at t (and the distances the passes measured on it) into the metrics.
+    ///
+    /// The per-robot terms are counts, minima and maxima, which any grouping of the robots
+    /// gives to the bit, so they are folded in parallel; the one sum of floats (the turn
+    /// rates) runs in index order, and only when the team has differential robots.
     pub(super) fn observe(&mut self) {
         let n = self.state.x.len();
         let first = self.first_body();
         let t = &mut self.tracker;
         let s = &self.state;
         let r_max = self.radius.iter().copied().fold(0.0, f64::max);
-        t.candidates.clear();
-        let mut dropped = 0u64;
-        for i in 1..n {
-            let tracking = self.caps[i].is_some();
-            t.tracking_steps += u64::from(tracking);
-            t.cap_switches += u64::from(tracking != t.was_tracking[i]);
-            t.was_tracking[i] = tracking;
-            dropped += u64::from(self.dropped[i]);
-        }
-        t.broken_max = t.broken_max.max(dropped);
-        for i in first..n {
-            t.max_speed = t.max_speed.max((s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i]).sqrt());
-            if self.bodies[i].kind == crate::scenario::RobotKind::Differential {
-                t.turn_rate_sq += s.omega[i] * s.omega[i];
-                t.turn_rate_samples += 1;
-            }
-            let c = self.clearance[i];
-            t.min_clearance = t.min_clearance.min(c);
-            if !t.obstacle_contact[i] && c < 0.0 {
-                t.obstacle_contact[i] = true;
-                t.obstacle_contacts += 1;
-            } else if t.obstacle_contact[i] && c > CONTACT_HYSTERESIS {
-                t.obstacle_contact[i] = false;
-            }
-            if i >= 1 {
-                t.min_pair = t.min_pair.min(self.nearest[i]);
-                t.min_intergroup = t.min_intergroup.min(self.nearest_other_group[i]);
-                if self.nearest[i] < self.radius[i] + r_max + CONTACT_HYSTERESIS {
-                    t.candidates.push(i);
+        let (caps, dropped, bodies, clearance) = (&self.caps, &self.dropped, &self.bodies, &self.clearance);
+        let (nearest, other) = (&self.nearest, &self.nearest_other_group);
+        let is_diff = |i: usize| bodies[i].kind == crate::scenario::RobotKind::Differential;
+        let tally = (first..n)
+            .into_par_iter()
+            .zip(t.obstacle_contact[first..].par_iter_mut())
+            .zip(t.was_tracking[first..].par_iter_mut())
+            .with_min_len(OBSERVE_TASK)
+            .fold(Tally::default, |mut a, ((i, contact), was_tracking)| {
+                if i >= 1 {
+                    let tracking = caps[i].is_some();
+                    a.tracking += u64::from(tracking);
+                    a.switches += u64::from(tracking != *was_tracking);
+                    *was_tracking = tracking;
+                    a.dropped += u64::from(dropped[i]);
+                    a.min_pair = a.min_pair.min(nearest[i]);
+                    a.min_intergroup = a.min_intergroup.min(other[i]);
                 }
+                a.max_speed = a.max_speed.max((s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i]).sqrt());
+                a.differential += u64::from(is_diff(i));
+                let c = clearance[i];
+                a.min_clearance = a.min_clearance.min(c);
+                if !*contact && c < 0.0 {
+                    *contact = true;
+                    a.obstacle_contacts += 1;
+                } else if *contact && c > CONTACT_HYSTERESIS {
+                    *contact = false;
+                }
+                a
+            })
+            .reduce(Tally::default, Tally::merge);
+        t.tracking_steps += tally.tracking;
+        t.cap_switches += tally.switches;
+        t.broken_max = t.broken_max.max(tally.dropped);
+        t.max_speed = t.max_speed.max(tally.max_speed);
+        t.min_clearance = t.min_clearance.min(tally.min_clearance);
+        t.obstacle_contacts += tally.obstacle_contacts;
+        t.min_pair = t.min_pair.min(tally.min_pair);
+        t.min_intergroup = t.min_intergroup.min(tally.min_intergroup);
+        if tally.differential > 0 {
+            t.turn_rate_samples += tally.differential;
+            for i in (first..n).filter(|&i| is_diff(i)) {
+                t.turn_rate_sq += s.omega[i] * s.omega[i];
             }
         }
-        // Only robots near another can be in contact: bin them in cells one contact
-        // distance wide and check the pairs of neighbouring cells exactly.
+        t.candidates.clear();
+        t.candidates.extend((1..n).filter(|&i| nearest[i] < self.radius[i] + r_max + CONTACT_HYSTERESIS));
+        // The binned list is sorted below, so where the leader joins does not matter.
         if !t.candidates.is_empty() && self.leader_is_body {
-            t.candidates.insert(0, 0);
+            t.candidates.push(0);
         }
-        let reach = 2.0 * r_max + CONTACT_HYSTERESIS;
-        let cell = |i: usize| ((s.x[i] / reach).floor() as i64, (s.y[i] / reach).floor() as i64);
-        t.binned.clear();
-        t.binned.extend(t.candidates.iter().map(|&i| (cell(i), i)));
-        t.binned.sort_unstable();
-        t.next_contacts.clear();
-        for &((cx, cy), a) in &t.binned {
-            for nx in cx - 1..=cx + 1 {
-                for ny in cy - 1..=cy + 1 {
-                    let start = t.binned.partition_point(|&(c, _)| c < (nx, ny));
-                    for &(c, b) in &t.binned[start..] {
-                        if c != (nx, ny) {
-                            break;
-                        }
-                        if b <= a {
-                            continue;
-                        }
-                        let d = (s.x[a] - s.x[b]).hypot(s.y[a] - s.y[b]);
-                        let touch = self.radius[a] + self.radius[b];
-                        let key = (a as u32, b as u32);
-                        let was = t.contacts.binary_search(&key).is_ok();
-                        if d < touch || (was && d <= touch + CONTACT_HYSTERESIS) {
-                            if !was {
-                                t.collisions += 1;
+        t.update_contacts(&s.x, &s.y, &self.radius, 2.0 * r_max + CONTACT_HYSTERESIS);
+    }
+}
+
+/// Robots a rayon task of the metric passes takes at least (below twice this they run on the
+/// calling thread).
+const OBSERVE_TASK: usize = 4096;
+
+/// One step's per-robot metric terms over a group of robots.
+#[derive(Clone, Copy)]
+struct Tally {
+    tracking: u64,
+    switches: u64,
+    dropped: u64,
+    differential: u64,
+    obstacle_contacts: u64,
+    max_speed: f64,
+    min_clearance: f64,
+    min_pair: f64,
+    min_intergroup: f64,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Self {
+            tracking: 0,
+            switches: 0,
+            dropped: 0,
+            differential: 0,
+            obstacle_contacts: 0,
+            max_speed: 0.0,
+            min_clearance: f64::INFINITY,
+            min_pair: f64::INFINITY,
+            min_intergroup: f64::INFINITY,
+        }
+    }
+}
+
+impl Tally {
+    fn merge(self, o: Self) -> Self {
+        Self {
+            tracking: self.tracking + o.tracking,
+            switches: self.switches + o.switches,
+            dropped: self.dropped + o.dropped,
+            differential: self.differential + o.differential,
+            obstacle_contacts: self.obstacle_contacts + o.obstacle_contacts,
+            max_speed: self.max_speed.max(o.max_speed),
+            min_clearance: self.min_clearance.min(o.min_clearance),
+            min_pair: self.min_pair.min(o.min_pair),
+            min_intergroup: self.min_intergroup.min(o.min_intergroup),
+        }
+    }
+}
+
+/// Entries of the binned candidates a rayon task of the contact search takes (fixed, so the
+/// pieces, and the order they are joined in, do not depend on the thread count).
+const CONTACT_CHUNK: usize = 4096;
+
+impl Tracker {
+    /// The contacts among the candidates (row indices into `x`, `y`, `radius`), against the
+    /// previous step's: a pair touches when closer than its radii, and stays in contact
+    /// until it parts by [`CONTACT_HYSTERESIS`]; each new contact is a collision. Only
+    /// robots near another can be in contact: they are binned in cells `reach` (one contact
+    /// distance plus the hysteresis) wide, and the pairs of neighbouring cells checked exactly.
+    fn update_contacts(&mut self, x: &[f64], y: &[f64], radius: &[f64], reach: f64) {
+        let cell = |i: usize| ((x[i] / reach).floor() as i64, (y[i] / reach).floor() as i64);
+        self.binned.clear();
+        self.binned.par_extend(self.candidates.par_iter().with_min_len(OBSERVE_TASK).map(|&i| (cell(i), i)));
+        // (cell, row) keys are unique: the sorted order is the same however it is reached.
+        self.binned.par_sort_unstable();
+        let pieces = self.binned.len().div_ceil(CONTACT_CHUNK);
+        if self.pieces.len() < pieces {
+            self.pieces.resize(pieces, Vec::new());
+        }
+        let (binned, contacts) = (&self.binned, &self.contacts);
+        let collisions: u64 = self.pieces[..pieces]
+            .par_iter_mut()
+            .enumerate()
+            .map(|(piece, out)| {
+                out.clear();
+                let mut collisions = 0;
+                let range = piece * CONTACT_CHUNK..((piece + 1) * CONTACT_CHUNK).min(binned.len());
+                // In sorted order the cells (nx, cy − 1…cy + 1) are one run, and its ends
+                // only move forward as (cx, cy) grows: one cursor pair a column.
+                let mut ends: Option<[(usize, usize); 3]> = None;
+                // The first index from `k` on whose cell is not below `key` (`above`: not at
+                // or below it).
+                let forward = |mut k: usize, key: (i64, i64), above: bool| {
+                    while k < binned.len() && (binned[k].0 < key || (above && binned[k].0 == key)) {
+                        k += 1;
+                    }
+                    k
+                };
+                for &((cx, cy), a) in &binned[range] {
+                    let prev = ends.unwrap_or_else(|| {
+                        [cx - 1, cx, cx + 1].map(|nx| {
+                            let lo = binned.partition_point(|&(c, _)| c < (nx, cy - 1));
+                            (lo, lo)
+                        })
+                    });
+                    let mut now = prev;
+                    for (k, nx) in (cx - 1..=cx + 1).enumerate() {
+                        let lo = forward(prev[k].0, (nx, cy - 1), false);
+                        let hi = forward(prev[k].1.max(lo), (nx, cy + 1), true);
+                        now[k] = (lo, hi);
+                        for &(_, b) in &binned[lo..hi] {
+                            if b <= a {
+                                continue;
                             }
-                            t.next_contacts.push(key);
+                            let d = (x[a] - x[b]).hypot(y[a] - y[b]);
+                            let touch = radius[a] + radius[b];
+                            let key = (a as u32, b as u32);
+                            let was = contacts.binary_search(&key).is_ok();
+                            if d < touch || (was && d <= touch + CONTACT_HYSTERESIS) {
+                                collisions += u64::from(!was);
+                                out.push(key);
+                            }
                         }
                     }
+                    ends = Some(now);
                 }
-            }
+                collisions
+            })
+            .sum();
+        self.collisions += collisions;
+        self.next_contacts.clear();
+        for out in &self.pieces[..pieces] {
+            self.next_contacts.extend_from_slice(out);
         }
-        t.next_contacts.sort_unstable();
-        std::mem::swap(&mut t.contacts, &mut t.next_contacts);
+        // Pairs are unique too.
+        self.next_contacts.par_sort_unstable();
+        std::mem::swap(&mut self.contacts, &mut self.next_contacts);
     }
 }
 
@@ -194,7 +316,6 @@ impl Simulation {
 /// links are short against the team's spread. Rows in parallel, each whole on one thread,
 /// then summed in index order: the same bits on any number of threads.
 fn formation_error(sim: &Simulation) -> (f64, u64) {
-    use rayon::prelude::*;
     let (xs, ys) = (&sim.state.x, &sim.state.y);
     let t = &*sim.topology;
     let n = xs.len();
@@ -244,4 +365,70 @@ fn formation_error(sim: &Simulation) -> (f64, u64) {
         })
         .collect();
     rows.iter().fold((0.0, 0u64), |(e, l), &(re, rl)| (e + re, l + rl))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The contacts every pair of candidates has, by brute force.
+    fn all_pairs(x: &[f64], y: &[f64], radius: &[f64], candidates: &[usize], was: &[(u32, u32)]) -> Vec<(u32, u32)> {
+        let mut out = Vec::new();
+        for (k, &a) in candidates.iter().enumerate() {
+            for &b in &candidates[k + 1..] {
+                let (a, b) = (a.min(b), a.max(b));
+                let d = (x[a] - x[b]).hypot(y[a] - y[b]);
+                let touch = radius[a] + radius[b];
+                let key = (a as u32, b as u32);
+                if d < touch || (d <= touch + CONTACT_HYSTERESIS && was.binary_search(&key).is_ok()) {
+                    out.push(key);
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// Enough touching robots that the contact search runs in several pieces: it finds the
+    /// pairs brute force finds, keeps contacts by the hysteresis, counts each new one once,
+    /// and gives the same on one thread as on two.
+    #[test]
+    fn the_contact_search_in_pieces_matches_all_pairs_on_any_thread_count() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let n = 3 * CONTACT_CHUNK;
+        let radius: Vec<f64> = (0..n).map(|_| rng.random_range(0.1..0.3)).collect();
+        let mut x: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
+        let mut y: Vec<f64> = (0..n).map(|_| rng.random_range(-25.0..25.0)).collect();
+        // Every other robot a candidate, in a scrambled order, as the leader may come last.
+        let mut candidates: Vec<usize> = (0..n).step_by(2).collect();
+        let last = candidates.len() - 1;
+        candidates.swap(0, last);
+        let reach = 2.0 * 0.3 + CONTACT_HYSTERESIS;
+        let run = |threads: usize, x: &[f64], y: &[f64], t: &mut Tracker| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                t.candidates.clone_from(&candidates);
+                t.update_contacts(x, y, &radius, reach);
+            });
+        };
+        let (mut one, mut two) = (Tracker::new(n, 0.0), Tracker::new(n, 0.0));
+        let mut expected = Vec::new();
+        let mut collisions = 0;
+        for step in 0..3 {
+            let next = all_pairs(&x, &y, &radius, &candidates, &expected);
+            collisions += next.iter().filter(|k| expected.binary_search(k).is_err()).count() as u64;
+            expected = next;
+            run(1, &x, &y, &mut one);
+            run(2, &x, &y, &mut two);
+            assert!(!expected.is_empty());
+            assert_eq!(one.contacts, expected, "step {step}");
+            assert_eq!(two.contacts, expected, "step {step}");
+            assert_eq!((one.collisions, two.collisions), (collisions, collisions), "step {step}");
+            // Jiggle by less than the hysteresis, so that some contacts persist only by it.
+            for v in x.iter_mut().chain(y.iter_mut()) {
+                *v += rng.random_range(-0.6..0.6) * CONTACT_HYSTERESIS;
+            }
+        }
+    }
 }
