@@ -131,11 +131,25 @@ impl NeighbourGrid {
             sorted.resize(followers, 0.0);
             sorted.par_iter_mut().zip(order).with_min_len(REBUILD_TASK).for_each(|(v, &row)| *v = col[row as usize]);
         }
+        // Σ over robots of their runs' lengths, taken a cell at a time: every robot of a cell
+        // has the same runs.
         let this = &*self;
-        let candidates = (1..n)
+        let candidates = (0..ny)
             .into_par_iter()
-            .with_min_len(REBUILD_TASK)
-            .map(|row| this.runs(row).iter().map(|r| r.len() as u64).sum::<u64>())
+            .with_min_len((REBUILD_TASK / nx).max(1))
+            .map(|cy| {
+                (0..nx)
+                    .map(|cx| {
+                        let c = cy * nx + cx;
+                        let here = u64::from(this.start[c + 1] - this.start[c]);
+                        if here == 0 {
+                            0
+                        } else {
+                            here * this.cell_runs(cx, cy).iter().map(|r| r.len() as u64).sum::<u64>()
+                        }
+                    })
+                    .sum::<u64>()
+            })
             .sum();
         self.candidates = candidates;
         true
@@ -145,7 +159,12 @@ impl NeighbourGrid {
     #[inline]
     pub fn runs(&self, i: usize) -> [Range<usize>; 3] {
         let c = self.cell_of[i - 1] as usize;
-        let (cx, cy) = (c % self.nx, c / self.nx);
+        self.cell_runs(c % self.nx, c / self.nx)
+    }
+
+    /// The three runs of sorted positions that cover the 3 × 3 cells around cell (cx, cy).
+    #[inline]
+    fn cell_runs(&self, cx: usize, cy: usize) -> [Range<usize>; 3] {
         let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
         let run = |gy: usize| {
             let row = gy * self.nx;
