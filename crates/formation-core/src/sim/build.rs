@@ -220,7 +220,7 @@ impl Simulation {
             field,
             warnings,
         };
-        sim.tracker = Tracker::new(n, sim.current_clearance());
+        sim.tracker = sim.new_tracker();
         Ok(sim)
     }
 
@@ -238,7 +238,7 @@ impl Simulation {
         self.track_log = TrackLog::new(self.scenario.tracking.log_len, self.scenario.tracking.log_spacing);
         self.caps.fill(None);
         self.dropped.fill(0);
-        self.tracker = Tracker::new(n, self.current_clearance());
+        self.tracker = self.new_tracker();
     }
 }
 

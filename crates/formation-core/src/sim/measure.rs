@@ -21,6 +21,8 @@ pub(crate) struct Tracker {
     obstacle_contact: Vec<bool>,
     obstacle_contacts: u64,
     max_speed: f64,
+    /// The differential robots (rows in index order), whose turn rates the metrics sum.
+    differential: Vec<u32>,
     turn_rate_sq: f64,
     turn_rate_samples: u64,
     was_tracking: Vec<bool>,
@@ -47,6 +49,7 @@ impl Tracker {
             obstacle_contact: vec![false; n],
             obstacle_contacts: 0,
             max_speed: 0.0,
+            differential: Vec::new(),
             turn_rate_sq: 0.0,
             turn_rate_samples: 0,
             was_tracking: vec![false; n],
@@ -107,6 +110,15 @@ impl Tracker {
 }
 
 impl Simulation {
+    /// A tracker for the current state, as the run starts.
+    pub(super) fn new_tracker(&self) -> Tracker {
+        let n = self.state.x.len();
+        let mut t = Tracker::new(n, self.current_clearance());
+        let is_diff = |&i: &usize| self.bodies[i].kind == crate::scenario::RobotKind::Differential;
+        t.differential = (self.first_body()..n).filter(is_diff).map(|i| i as u32).collect();
+        t
+    }
+
     /// The smallest clearance (obstacle distance minus radius) of the current state.
     pub(super) fn current_clearance(&self) -> f64 {
         (self.first_body()..self.state.x.len())
@@ -118,16 +130,15 @@ impl Simulation {
     ///
     /// The per-robot terms are counts, minima and maxima, which any grouping of the robots
     /// gives to the bit, so they are folded in parallel; the one sum of floats (the turn
-    /// rates) runs in index order, and only when the team has differential robots.
+    /// rates) runs over the differential robots in index order.
     pub(super) fn observe(&mut self) {
         let n = self.state.x.len();
         let first = self.first_body();
         let t = &mut self.tracker;
         let s = &self.state;
         let r_max = self.radius.iter().copied().fold(0.0, f64::max);
-        let (caps, dropped, bodies, clearance) = (&self.caps, &self.dropped, &self.bodies, &self.clearance);
+        let (caps, dropped, clearance) = (&self.caps, &self.dropped, &self.clearance);
         let (nearest, other) = (&self.nearest, &self.nearest_other_group);
-        let is_diff = |i: usize| bodies[i].kind == crate::scenario::RobotKind::Differential;
         let tally = (first..n)
             .into_par_iter()
             .zip(t.obstacle_contact[first..].par_iter_mut())
@@ -144,7 +155,6 @@ impl Simulation {
                     a.min_intergroup = a.min_intergroup.min(other[i]);
                 }
                 a.max_speed = a.max_speed.max((s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i]).sqrt());
-                a.differential += u64::from(is_diff(i));
                 let c = clearance[i];
                 a.min_clearance = a.min_clearance.min(c);
                 if !*contact && c < 0.0 {
@@ -164,11 +174,9 @@ impl Simulation {
         t.obstacle_contacts += tally.obstacle_contacts;
         t.min_pair = t.min_pair.min(tally.min_pair);
         t.min_intergroup = t.min_intergroup.min(tally.min_intergroup);
-        if tally.differential > 0 {
-            t.turn_rate_samples += tally.differential;
-            for i in (first..n).filter(|&i| is_diff(i)) {
-                t.turn_rate_sq += s.omega[i] * s.omega[i];
-            }
+        t.turn_rate_samples += t.differential.len() as u64;
+        for &i in &t.differential {
+            t.turn_rate_sq += s.omega[i as usize] * s.omega[i as usize];
         }
         t.candidates.clear();
         t.candidates.extend((1..n).filter(|&i| nearest[i] < self.radius[i] + r_max + CONTACT_HYSTERESIS));
@@ -190,7 +198,6 @@ struct Tally {
     tracking: u64,
     switches: u64,
     dropped: u64,
-    differential: u64,
     obstacle_contacts: u64,
     max_speed: f64,
     min_clearance: f64,
@@ -204,7 +211,6 @@ impl Default for Tally {
             tracking: 0,
             switches: 0,
             dropped: 0,
-            differential: 0,
             obstacle_contacts: 0,
             max_speed: 0.0,
             min_clearance: f64::INFINITY,
@@ -220,7 +226,6 @@ impl Tally {
             tracking: self.tracking + o.tracking,
             switches: self.switches + o.switches,
             dropped: self.dropped + o.dropped,
-            differential: self.differential + o.differential,
             obstacle_contacts: self.obstacle_contacts + o.obstacle_contacts,
             max_speed: self.max_speed.max(o.max_speed),
             min_clearance: self.min_clearance.min(o.min_clearance),
