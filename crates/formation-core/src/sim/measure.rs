@@ -235,6 +235,13 @@ impl Tally {
     }
 }
 
+/// Sorts a list of distinct keys, on the rayon pool when it is long: distinct keys have one
+/// sorted order however it is reached. (A parallel sort hands its work to the pool as soon
+/// as it splits, from a few thousand keys; for a short list that hop costs more than it saves.)
+fn sort_unique<T: Ord + Send>(v: &mut [T]) {
+    if v.len() < 2 * OBSERVE_TASK { v.sort_unstable() } else { v.par_sort_unstable() }
+}
+
 /// Entries of the binned candidates a rayon task of the contact search takes (fixed, so the
 /// pieces, and the order they are joined in, do not depend on the thread count).
 const CONTACT_CHUNK: usize = 4096;
@@ -249,8 +256,7 @@ impl Tracker {
         let cell = |i: usize| ((x[i] / reach).floor() as i64, (y[i] / reach).floor() as i64);
         self.binned.clear();
         self.binned.par_extend(self.candidates.par_iter().with_min_len(OBSERVE_TASK).map(|&i| (cell(i), i)));
-        // (cell, row) keys are unique: the sorted order is the same however it is reached.
-        self.binned.par_sort_unstable();
+        sort_unique(&mut self.binned);
         let pieces = self.binned.len().div_ceil(CONTACT_CHUNK);
         if self.pieces.len() < pieces {
             self.pieces.resize(pieces, Vec::new());
@@ -310,8 +316,7 @@ impl Tracker {
         for out in &self.pieces[..pieces] {
             self.next_contacts.extend_from_slice(out);
         }
-        // Pairs are unique too.
-        self.next_contacts.par_sort_unstable();
+        sort_unique(&mut self.next_contacts);
         std::mem::swap(&mut self.contacts, &mut self.next_contacts);
     }
 }
