@@ -25,6 +25,15 @@ fn peak_rss_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
+/// The command line's usage, printed on `--help` and on a bad argument.
+const USAGE: &str = "usage: scaling [N ...] [--steps K] [--no-sonar]";
+
+/// Prints `message` and the usage, and exits with status 2 (bad input).
+fn refuse(message: &str) -> ! {
+    eprintln!("scaling: {message}\n{USAGE}");
+    std::process::exit(2)
+}
+
 fn main() {
     let mut sizes = Vec::new();
     let mut steps = 20usize;
@@ -32,9 +41,15 @@ fn main() {
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
-            "--steps" => steps = args.next().and_then(|s| s.parse().ok()).expect("--steps K"),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return;
+            }
+            "--steps" => {
+                steps = args.next().and_then(|s| s.parse().ok()).unwrap_or_else(|| refuse("--steps takes a count"))
+            }
             "--no-sonar" => sonar = false,
-            n => sizes.push(n.parse::<usize>().expect("sizes are robot counts")),
+            n => sizes.push(n.parse::<usize>().unwrap_or_else(|_| refuse(&format!("{n:?} is not a robot count")))),
         }
     }
     if sizes.is_empty() {
