@@ -4,27 +4,33 @@
 //! one robot and taken from the other. That halves the square roots and divisions of
 //! [`super::pairs::interaction_force_fast`]'s rows, which bound it.
 //!
-//! Deterministic on any number of threads: the rows are cut into a fixed number of blocks of
-//! about equal pair counts (a function of N alone); each block is one task that sums into its
-//! own buffers in row order, and the blocks' buffers are added in block order.
+//! Two sets of pairs: every pair of followers (the thesis' d1 = 100 m), or, with a
+//! [`NeighbourGrid`], the pairs in neighbouring cells, each visited from the robot of the two
+//! whose half neighbourhood (the rest of its cell, the cell to its right, the three above)
+//! holds the other.
+//!
+//! Deterministic on any number of threads: the rows are cut into a fixed number of blocks (a
+//! function of N alone); each block is one task that sums into its own buffers in row order,
+//! and the blocks' buffers are added in block order.
 
 use std::ops::Range;
 
 use rayon::prelude::*;
 use wide::f64x4;
 
+use super::neighbours::NeighbourGrid;
 use super::pairs::{FLOOR, ForProfile, INF4, Kernel, Lanes, Profile, lane_min, lane_sum, with_profile};
 use crate::potential::LinkParams;
 
 /// Blocks a pass is cut into at most: enough for two threads to balance, few enough that
-/// their buffers and their final sum stay small beside the N²/2 pairs.
+/// their buffers and their final sum stay small beside the pairs.
 const MAX_BLOCKS: usize = 16;
-/// Followers a block has at least: a smaller team runs in fewer blocks.
+/// Rows a block has at least: a smaller team runs in fewer blocks.
 const MIN_BLOCK_ROWS: usize = 128;
-/// Followers an O(1)-a-follower task of the final sum takes at least.
+/// Rows an O(1)-a-row task of the final sum takes at least.
 const SUM_TASK: usize = 4096;
 
-/// Force and nearest distance sums, one entry a follower.
+/// Force sums and the nearest distance, one entry a row.
 #[derive(Debug, Clone, Default)]
 struct Sums {
     fx: Vec<f64>,
@@ -42,42 +48,79 @@ impl Sums {
     }
 }
 
+/// Which partners a row meets.
+#[derive(Clone, Copy)]
+enum Partners<'a> {
+    /// Every later row (all pairs).
+    Later,
+    /// The grid's half neighbourhood of the row's sorted position.
+    Grid(&'a NeighbourGrid),
+}
+
+impl Partners<'_> {
+    /// Row k's partners among `n` rows, as two runs; over all rows each pair appears once.
+    #[inline]
+    fn of(self, k: usize, n: usize) -> [Range<usize>; 2] {
+        match self {
+            Partners::Later => [k + 1..n, n..n],
+            Partners::Grid(g) => g.half_runs(k),
+        }
+    }
+}
+
 /// The vehicle sums of every follower of a flat team, computed pair by pair; buffers that
 /// only grow, reused every step.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct MutualPass {
-    /// The blocks' first rows, then N: block b is the followers `starts[b]..starts[b + 1]`.
+    /// Rows the blocks were cut for, and whether over all pairs.
+    cut_for: Option<(usize, bool)>,
+    /// The blocks' first rows, then N: block b is the rows `starts[b]..starts[b + 1]`.
     starts: Vec<usize>,
-    /// Block b's sums over the followers `starts[b]..N` (its rows and their partners).
+    /// Block b's sums over the rows `starts[b]..ends[b]` (its rows and their partners).
     blocks: Vec<Sums>,
-    /// The team's sums, follower k (robot k + 1) at k.
+    ends: Vec<usize>,
+    /// The team's sums, by row: follower k (robot k + 1) at k over all pairs, sorted
+    /// position k over the grid.
     total: Sums,
+    /// Whether the last pass used the grid (rows are sorted positions).
+    gridded: bool,
 }
 
 impl MutualPass {
-    /// Sums the vehicle link `link` over every pair of followers at `xs[1..]`, `ys[1..]`
-    /// (the leader, at 0, is not in the pass); false, with nothing computed, when `link` has
+    /// Sums the vehicle link `link` over the pairs of followers at `xs[1..]`, `ys[1..]` (the
+    /// leader, at 0, is not in the pass): every pair, or with `grid` (rebuilt over the same
+    /// positions) those in neighbouring cells. False, with nothing computed, when `link` has
     /// no SIMD profile.
-    pub fn run(&mut self, xs: &[f64], ys: &[f64], link: &LinkParams) -> bool {
-        let (xs, ys) = (&xs[1..], &ys[1..]);
+    pub fn run(&mut self, xs: &[f64], ys: &[f64], grid: Option<&NeighbourGrid>, link: &LinkParams) -> bool {
+        let (xs, ys, partners) = match grid {
+            Some(g) => (&g.xs[..], &g.ys[..], Partners::Grid(g)),
+            None => (&xs[1..], &ys[1..], Partners::Later),
+        };
         let n = xs.len();
-        self.split(n);
+        self.split(n, grid.is_none());
+        // A block's partners reach no further than its last row's: the runs' ends grow with
+        // the row (cells in row-major order).
         for (b, sums) in self.blocks.iter_mut().enumerate() {
-            sums.reset(n - self.starts[b]);
+            let last = self.starts[b + 1].saturating_sub(1).max(self.starts[b]);
+            let reach = if n == 0 { 0 } else { partners.of(last, n).iter().map(|r| r.end).max().unwrap_or(0) };
+            self.ends[b] = reach.max(self.starts[b + 1]);
+            sums.reset(self.ends[b] - self.starts[b]);
         }
-        let pass = Pass { xs, ys, link, starts: &self.starts, blocks: &mut self.blocks };
+        let pass = Pass { xs, ys, link, partners, starts: &self.starts, blocks: &mut self.blocks };
         if with_profile(link, pass).is_none() {
             return false;
         }
+        self.gridded = grid.is_some();
         self.total.reset(n);
-        let (starts, blocks) = (&self.starts, &self.blocks);
+        let (starts, ends, blocks) = (&self.starts, &self.ends, &self.blocks);
         (&mut self.total.fx, &mut self.total.fy, &mut self.total.near)
             .into_par_iter()
             .enumerate()
             .with_min_len(SUM_TASK)
             .for_each(|(k, (fx, fy, near))| {
-                // Blocks in order; block b holds followers from its first row on.
-                for (sums, &start) in blocks.iter().zip(starts).take_while(|&(_, &start)| start <= k) {
+                // Blocks in order; block b holds rows from its first row to its partners' end.
+                let held = blocks.iter().zip(starts.iter().zip(ends)).take_while(|&(_, (&start, _))| start <= k);
+                for (sums, (&start, _)) in held.filter(|&(_, (_, &end))| k < end) {
                     *fx += sums.fx[k - start];
                     *fy += sums.fy[k - start];
                     *near = near.min(sums.near[k - start]);
@@ -87,34 +130,45 @@ impl MutualPass {
     }
 
     /// Robot i's vehicle sums `(fx, fy, nearest, nearest of another group)` from the last
-    /// [`MutualPass::run`]; `None` when it has a neighbour closer than 1e-9 m, which the
-    /// scalar path takes instead (coincident robots, the cubic-log floor).
+    /// [`MutualPass::run`] (`grid` the same as there); `None` when it has a neighbour closer
+    /// than 1e-9 m, which the scalar path takes instead (coincident robots, the cubic-log
+    /// floor).
     #[inline]
-    pub fn row(&self, i: usize) -> Option<(f64, f64, f64, f64)> {
-        let k = i - 1;
+    pub fn row(&self, i: usize, grid: Option<&NeighbourGrid>) -> Option<(f64, f64, f64, f64)> {
+        let k = match grid {
+            Some(g) if self.gridded => g.slot[i] as usize,
+            _ => i - 1,
+        };
         let near = self.total.near[k];
         (near >= FLOOR).then(|| (self.total.fx[k], self.total.fy[k], near, f64::INFINITY))
     }
 
-    /// Cuts `n` followers' rows (row k has the `n − 1 − k` pairs k < j) into blocks of about
-    /// equal pair counts; kept while n does not change.
-    fn split(&mut self, n: usize) {
-        if self.starts.last() == Some(&n) {
+    /// Cuts `n` rows into blocks: over all pairs of about equal pair counts (row k has the
+    /// `n − 1 − k` pairs k < j), over the grid of equal row counts (a roughly uniform team
+    /// has as many pairs a row); kept while neither changes.
+    fn split(&mut self, n: usize, all_pairs: bool) {
+        if self.cut_for == Some((n, all_pairs)) {
             return;
         }
+        self.cut_for = Some((n, all_pairs));
         let blocks = (n / MIN_BLOCK_ROWS).clamp(1, MAX_BLOCKS);
-        let total = n * n.saturating_sub(1) / 2;
         self.starts.clear();
         self.starts.push(0);
-        let mut before = 0;
-        for k in 0..n {
-            if self.starts.len() < blocks && before * blocks >= total * self.starts.len() && k > 0 {
-                self.starts.push(k);
+        if all_pairs {
+            let total = n * n.saturating_sub(1) / 2;
+            let mut before = 0;
+            for k in 0..n {
+                if self.starts.len() < blocks && before * blocks >= total * self.starts.len() && k > 0 {
+                    self.starts.push(k);
+                }
+                before += n - 1 - k;
             }
-            before += n - 1 - k;
+        } else {
+            self.starts.extend((1..blocks).map(|b| b * n / blocks));
         }
         self.starts.push(n);
         self.blocks.resize_with(self.starts.len() - 1, Sums::default);
+        self.ends.resize(self.blocks.len(), 0);
     }
 }
 
@@ -123,6 +177,7 @@ struct Pass<'a> {
     xs: &'a [f64],
     ys: &'a [f64],
     link: &'a LinkParams,
+    partners: Partners<'a>,
     starts: &'a [usize],
     blocks: &'a mut [Sums],
 }
@@ -130,62 +185,64 @@ struct Pass<'a> {
 impl ForProfile for Pass<'_> {
     type Output = ();
     fn run<P: Profile, const BUMP: bool>(self, profile: P) {
-        let Self { xs, ys, link, starts, blocks } = self;
+        let Self { xs, ys, link, partners, starts, blocks } = self;
         blocks.par_iter_mut().enumerate().for_each(|(b, sums)| {
-            block::<P, BUMP>(profile, link, xs, ys, starts[b]..starts[b + 1], sums);
+            for k in starts[b]..starts[b + 1] {
+                let kernel = Kernel::new(profile, link, xs[k], ys[k]);
+                let mut acc = Lanes::EMPTY;
+                for run in partners.of(k, xs.len()).into_iter().filter(|r| !r.is_empty()) {
+                    partner_run::<P, BUMP>(&kernel, &mut acc, [xs, ys], run, sums, starts[b]);
+                }
+                let own = k - starts[b];
+                sums.fx[own] += lane_sum(acc.fx);
+                sums.fy[own] += lane_sum(acc.fy);
+                sums.near[own] = sums.near[own].min(lane_min(acc.near));
+            }
         });
     }
 }
 
-/// The rows `rows`, each against its partners after it, into `out` (indexed from
-/// `rows.start`). The last partial chunk of a row is padded with the row's own position and
-/// masked.
-fn block<P: Profile, const BUMP: bool>(
-    profile: P,
-    link: &LinkParams,
-    xs: &[f64],
-    ys: &[f64],
-    rows: Range<usize>,
+/// Row k (its kernel, its running sums `acc`) against the partners `run`, whose reactions go
+/// to `out` (indexed from row `base`). The last partial chunk is padded with row k's own
+/// position and masked.
+#[inline(always)]
+fn partner_run<P: Profile, const BUMP: bool>(
+    kernel: &Kernel<P>,
+    acc: &mut Lanes,
+    [xs, ys]: [&[f64]; 2],
+    run: Range<usize>,
     out: &mut Sums,
+    base: usize,
 ) {
-    let start = rows.start;
-    for k in rows {
-        let (x0, y0) = (xs[k], ys[k]);
-        let kernel = Kernel::new(profile, link, x0, y0);
-        let mut acc = Lanes::EMPTY;
-        let from = k + 1 - start;
-        let (fx, fy, near) = (&mut out.fx[from..], &mut out.fy[from..], &mut out.near[from..]);
-        let full = (xs.len() - k - 1) / 4 * 4;
-        let (xc, x_rest) = xs[k + 1..].split_at(full);
-        let (yc, y_rest) = ys[k + 1..].split_at(full);
-        let (fxc, fx_rest) = fx.split_at_mut(full);
-        let (fyc, fy_rest) = fy.split_at_mut(full);
-        let (nc, n_rest) = near.split_at_mut(full);
-        // `chunks_exact` so that the loads and stores carry no bounds checks.
-        let react = fxc.chunks_exact_mut(4).zip(fyc.chunks_exact_mut(4)).zip(nc.chunks_exact_mut(4));
-        for ((x, y), ((rx, ry), rn)) in xc.chunks_exact(4).zip(yc.chunks_exact(4)).zip(react) {
-            pair::<P, BUMP>(&kernel, &mut acc, [x, y], [rx, ry, rn], f64x4::ZERO);
+    let at = run.start - base..run.end - base;
+    let (fx, fy, near) = (&mut out.fx[at.clone()], &mut out.fy[at.clone()], &mut out.near[at]);
+    let full = run.len() / 4 * 4;
+    let (xc, x_rest) = xs[run.clone()].split_at(full);
+    let (yc, y_rest) = ys[run].split_at(full);
+    let (fxc, fx_rest) = fx.split_at_mut(full);
+    let (fyc, fy_rest) = fy.split_at_mut(full);
+    let (nc, n_rest) = near.split_at_mut(full);
+    // `chunks_exact` so that the loads and stores carry no bounds checks.
+    let react = fxc.chunks_exact_mut(4).zip(fyc.chunks_exact_mut(4)).zip(nc.chunks_exact_mut(4));
+    for ((x, y), ((rx, ry), rn)) in xc.chunks_exact(4).zip(yc.chunks_exact(4)).zip(react) {
+        pair::<P, BUMP>(kernel, acc, [x, y], [rx, ry, rn], f64x4::ZERO);
+    }
+    let rest = x_rest.len();
+    if rest > 0 {
+        let pad = |v: &[f64], fill: f64| {
+            let mut a = [fill; 4];
+            a[..rest].copy_from_slice(v);
+            a
+        };
+        let (x0, y0) = (kernel.x0.to_array()[0], kernel.y0.to_array()[0]);
+        let (x, y) = (pad(x_rest, x0), pad(y_rest, y0));
+        let mut react = [pad(fx_rest, 0.0), pad(fy_rest, 0.0), pad(n_rest, f64::INFINITY)];
+        let skip = f64x4::new([0.0, 1.0, 2.0, 3.0]).simd_ge(f64x4::splat(rest as f64));
+        let [rx, ry, rn] = &mut react;
+        pair::<P, BUMP>(kernel, acc, [&x, &y], [rx, ry, rn], skip);
+        for (v, r) in [fx_rest, fy_rest, n_rest].into_iter().zip(&react) {
+            v.copy_from_slice(&r[..rest]);
         }
-        let rest = x_rest.len();
-        if rest > 0 {
-            let pad = |v: &[f64], fill: f64| {
-                let mut a = [fill; 4];
-                a[..rest].copy_from_slice(v);
-                a
-            };
-            let (x, y) = (pad(x_rest, x0), pad(y_rest, y0));
-            let mut react = [pad(fx_rest, 0.0), pad(fy_rest, 0.0), pad(n_rest, f64::INFINITY)];
-            let skip = f64x4::new([0.0, 1.0, 2.0, 3.0]).simd_ge(f64x4::splat(rest as f64));
-            let [rx, ry, rn] = &mut react;
-            pair::<P, BUMP>(&kernel, &mut acc, [&x, &y], [rx, ry, rn], skip);
-            for (v, r) in [fx_rest, fy_rest, n_rest].into_iter().zip(&react) {
-                v.copy_from_slice(&r[..rest]);
-            }
-        }
-        let own = k - start;
-        out.fx[own] += lane_sum(acc.fx);
-        out.fy[own] += lane_sum(acc.fy);
-        out.near[own] = out.near[own].min(lane_min(acc.near));
     }
 }
 
@@ -222,7 +279,7 @@ mod tests {
     fn blocks_cover_every_row_once_with_balanced_pairs() {
         let mut m = MutualPass::default();
         for n in [0, 1, 2, 5, 127, 128, 300, 1000, 4096, 10_001] {
-            m.split(n);
+            m.split(n, true);
             let s = &m.starts;
             assert_eq!((s[0], *s.last().unwrap()), (0, n), "n={n}");
             assert!(s.windows(2).all(|w| w[0] < w[1] || n == 0), "n={n}: {s:?}");
@@ -252,7 +309,7 @@ mod tests {
                     if n > 6 {
                         (xs[5], ys[5]) = (xs[2], ys[2]);
                     }
-                    assert!(m.run(&xs, &ys, &link));
+                    assert!(m.run(&xs, &ys, None, &link));
                     for i in 1..n {
                         let (mut fx, mut fy, mut near, mut scale) = (0.0, 0.0, f64::INFINITY, 0.0);
                         for j in (1..n).filter(|&j| j != i) {
@@ -265,7 +322,7 @@ mod tests {
                             }
                         }
                         let what = format!("{kind:?} {bump:?} n={n} i={i}");
-                        match m.row(i) {
+                        match m.row(i, None) {
                             Some((gx, gy, g_near, other)) => {
                                 let tol = 1e-12 * scale;
                                 assert!(
@@ -278,7 +335,7 @@ mod tests {
                         }
                     }
                     if n > 6 {
-                        assert!(m.row(2).is_none() && m.row(5).is_none(), "the coincident pair falls back");
+                        assert!(m.row(2, None).is_none() && m.row(5, None).is_none(), "the coincident pair falls back");
                     }
                 }
             }
@@ -293,10 +350,10 @@ mod tests {
         let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-20.0..20.0)).collect();
         let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 30.0, bump: None };
         let mut m = MutualPass::default();
-        assert!(m.run(&xs, &ys, &link));
+        assert!(m.run(&xs, &ys, None, &link));
         let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
         for i in 1..n {
-            let (fx, fy, _, _) = m.row(i).expect("no close pair");
+            let (fx, fy, _, _) = m.row(i, None).expect("no close pair");
             (sx, sy, scale) = (sx + fx, sy + fy, scale + fx.abs() + fy.abs());
         }
         assert!(scale > 1.0 && sx.abs() <= 1e-12 * scale && sy.abs() <= 1e-12 * scale, "({sx}, {sy}) of {scale}");
@@ -313,9 +370,9 @@ mod tests {
         let sums = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
             let mut m = MutualPass::default();
-            pool.install(|| assert!(m.run(&xs, &ys, &link)));
+            pool.install(|| assert!(m.run(&xs, &ys, None, &link)));
             assert!(m.blocks.len() > 2);
-            (1..n).map(|i| m.row(i).map(|(fx, fy, near, _)| [fx, fy, near].map(f64::to_bits))).collect::<Vec<_>>()
+            (1..n).map(|i| m.row(i, None).map(|(fx, fy, near, _)| [fx, fy, near].map(f64::to_bits))).collect::<Vec<_>>()
         };
         let one = sums(1);
         assert_eq!(one, sums(2));
@@ -325,6 +382,56 @@ mod tests {
     #[test]
     fn navigation_has_no_pair_profile() {
         let link = LinkParams { kind: PotentialKind::Navigation, xi: 1.0, d0: 1.0, d1: 10.0, bump: None };
-        assert!(!MutualPass::default().run(&[0.0, 1.0, 2.0], &[0.0; 3], &link));
+        assert!(!MutualPass::default().run(&[0.0, 1.0, 2.0], &[0.0; 3], None, &link));
+    }
+
+    #[test]
+    fn over_the_grid_each_neighbouring_pair_counts_once() {
+        // Against the direct sum over every j within the cutoff: forces to 1e-12 of the
+        // terms' magnitudes; the nearest distance exact whenever it is within the cutoff (the
+        // grid sees every robot within its cells); on 1 and 2 threads alike; a sparse and a
+        // dense team, with and without the bump, and a coincident pair.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(8);
+        let mut grid = NeighbourGrid::default();
+        for bump in [None, Some(Bump { a: 2.0, b: 3.0 })] {
+            for (n, spread) in [(300, 40.0), (2000, 30.0), (5, 2.0)] {
+                let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 1.0, d1: 3.0, bump };
+                let mut xs: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+                let mut ys: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+                (xs[3], ys[3]) = (xs[1], ys[1]);
+                assert!(grid.rebuild(&xs, &ys, &[], link.cutoff()));
+                let sums = |threads: usize| {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+                    let mut m = MutualPass::default();
+                    pool.install(|| assert!(m.run(&xs, &ys, Some(&grid), &link)));
+                    (1..n).map(|i| m.row(i, Some(&grid))).collect::<Vec<_>>()
+                };
+                let one = sums(1);
+                assert_eq!(one, sums(2), "n={n}");
+                for i in 1..n {
+                    let (mut fx, mut fy, mut near, mut scale) = (0.0, 0.0, f64::INFINITY, 0.0);
+                    for j in (1..n).filter(|&j| j != i) {
+                        let (dx, dy) = (xs[j] - xs[i], ys[j] - ys[i]);
+                        let r = (dx * dx + dy * dy).sqrt();
+                        near = near.min(r);
+                        if r > 0.0 && r <= link.cutoff() {
+                            let f = link.magnitude(r);
+                            (fx, fy, scale) = (fx + f * dx / r, fy + f * dy / r, scale + f.abs());
+                        }
+                    }
+                    let what = format!("{bump:?} n={n} i={i}");
+                    match one[i - 1] {
+                        Some((gx, gy, g_near, _)) => {
+                            let tol = 1e-12 * scale;
+                            assert!((gx - fx).abs() <= tol && (gy - fy).abs() <= tol, "{what}: {gx} {gy} vs {fx} {fy}");
+                            if near <= link.cutoff() {
+                                assert_eq!(g_near, near, "{what}");
+                            }
+                        }
+                        None => assert!(near < FLOOR && (i == 1 || i == 3), "{what}: fallback without a close pair"),
+                    }
+                }
+            }
+        }
     }
 }

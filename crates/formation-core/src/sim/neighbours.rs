@@ -173,6 +173,25 @@ impl NeighbourGrid {
         [if cy > 0 { run(cy - 1) } else { 0..0 }, run(cy), if cy + 1 < self.ny { run(cy + 1) } else { 0..0 }]
     }
 
+    /// The half neighbourhood of sorted position `s`, as two runs of sorted positions after
+    /// it: the rest of its cell and the cell to its right, and the three cells of the grid
+    /// row above. Over all positions, each pair of robots in neighbouring cells (the same
+    /// one included) appears exactly once.
+    #[inline]
+    pub fn half_runs(&self, s: usize) -> [Range<usize>; 2] {
+        let c = self.cell_of[self.order[s] as usize - 1] as usize;
+        let (cx, cy) = (c % self.nx, c / self.nx);
+        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
+        let here = s + 1..self.start[cy * self.nx + x1 + 1] as usize;
+        let above = if cy + 1 < self.ny {
+            let row = (cy + 1) * self.nx;
+            self.start[row + x0] as usize..self.start[row + x1 + 1] as usize
+        } else {
+            0..0
+        };
+        [here, above]
+    }
+
     /// Pairs the grid pass examines (each robot's 3 × 3 neighbourhood, itself included).
     pub fn candidates(&self) -> u64 {
         self.candidates

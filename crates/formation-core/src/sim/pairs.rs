@@ -12,9 +12,9 @@
 //!   division a pair; the lanes are summed in a fixed order at the end.
 //!
 //! The candidates are every follower, or with a [`NeighbourGrid`] the followers in the 3 × 3
-//! cells around robot i. A flat team over all pairs takes its vehicle sums from a
-//! [`MutualPass`] instead, which evaluates each pair once (Newton's third law) with the same
-//! kernel. Either way each robot's sum is computed whole by one task in an
+//! cells around robot i. A flat team with no link to break takes its vehicle sums from a
+//! [`MutualPass`] instead, which evaluates each of the same pairs once (Newton's third law)
+//! with the same kernel. Either way each robot's sum is computed whole by one task in an
 //! order that depends only on the state, so results are bit-identical on any number of
 //! threads.
 
@@ -516,7 +516,7 @@ pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64;
     }
     let v = t.links_of(i).vehicle;
     let sums = match p.mutual {
-        Some(m) => m.row(i),
+        Some(m) => m.row(i, p.grid),
         None => with_profile(&v, Row { p, i, link: &v }).flatten(),
     };
     // A neighbour closer than 1e-9 m (or no fast path): the scalar path, whole.

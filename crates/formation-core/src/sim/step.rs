@@ -100,12 +100,12 @@ impl Simulation {
             self.track_log.push([self.pair_x[0], self.pair_y[0]]);
         }
         let use_grid = self.rebuild_neighbours();
-        // A flat team over all pairs with no link to break: each pair once (Newton III).
+        // A flat team with no link to break: each pair once (Newton III), over all pairs or
+        // the grid's.
         let t = &*self.topology;
         let mutual = track.mode == TrackingMode::Off
-            && !use_grid
             && t.is_flat()
-            && self.mutual.run(&self.pair_x, &self.pair_y, &t.levels[0].vehicle);
+            && self.mutual.run(&self.pair_x, &self.pair_y, use_grid.then_some(&self.neighbours), &t.levels[0].vehicle);
         {
             let hv = &self.hp_velocity;
             let xs: &[f64] = &self.pair_x;
