@@ -275,6 +275,13 @@ mod tests {
     use crate::potential::{Bump, PotentialKind};
     use rand::{RngExt, SeedableRng};
 
+    /// `n` positions drawn uniformly in ±`spread` on both axes.
+    fn scattered(rng: &mut rand_pcg::Pcg64, n: usize, spread: f64) -> (Vec<f64>, Vec<f64>) {
+        let mut draw = || (0..n).map(|_| rng.random_range(-spread..spread)).collect::<Vec<f64>>();
+        let xs = draw();
+        (xs, draw())
+    }
+
     #[test]
     fn blocks_cover_every_row_once_with_balanced_pairs() {
         let mut m = MutualPass::default();
@@ -304,8 +311,7 @@ mod tests {
                 for n in [2, 3, 4, 5, 6, 7, 9, 130, 259, 700] {
                     let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
                     let spread = (n as f64).sqrt() * 2.0;
-                    let mut xs: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
-                    let mut ys: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+                    let (mut xs, mut ys) = scattered(&mut rng, n, spread);
                     if n > 6 {
                         (xs[5], ys[5]) = (xs[2], ys[2]);
                     }
@@ -346,8 +352,7 @@ mod tests {
     fn pair_by_pair_forces_sum_to_zero() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
         let n = 333;
-        let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-20.0..20.0)).collect();
-        let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-20.0..20.0)).collect();
+        let (xs, ys) = scattered(&mut rng, n, 20.0);
         let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 30.0, bump: None };
         let mut m = MutualPass::default();
         assert!(m.run(&xs, &ys, None, &link));
@@ -364,8 +369,7 @@ mod tests {
         // 1 000 followers: 7 blocks, split across 1, 2 and 3 threads.
         let mut rng = rand_pcg::Pcg64::seed_from_u64(6);
         let n = 1001;
-        let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
-        let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
+        let (xs, ys) = scattered(&mut rng, n, 30.0);
         let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 40.0, bump: None };
         let sums = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
@@ -396,8 +400,7 @@ mod tests {
         for bump in [None, Some(Bump { a: 2.0, b: 3.0 })] {
             for (n, spread) in [(300, 40.0), (2000, 30.0), (5, 2.0)] {
                 let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 1.0, d1: 3.0, bump };
-                let mut xs: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
-                let mut ys: Vec<f64> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
+                let (mut xs, mut ys) = scattered(&mut rng, n, spread);
                 (xs[3], ys[3]) = (xs[1], ys[1]);
                 assert!(grid.rebuild(&xs, &ys, &[], link.cutoff()));
                 let sums = |threads: usize| {
