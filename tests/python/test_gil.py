@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 
@@ -53,6 +54,9 @@ def test_a_long_step_can_be_interrupted():
     import _thread
 
     sim = Simulation.from_file(WORLDS / "thesis" / "test08.toml")
+    # Python's own Ctrl-C handler, even where the harness started us with SIGINT ignored (a
+    # background job of a non-interactive shell): there interrupt_main would do nothing.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.2, _thread.interrupt_main)
     timer.start()
     t0 = time.perf_counter()
@@ -61,6 +65,7 @@ def test_a_long_step_can_be_interrupted():
             sim.step(10**12)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.perf_counter() - t0 < 10.0
     # The simulation stays usable, and counts the steps it took.
     assert sim.steps_taken > 0
