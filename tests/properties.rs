@@ -263,10 +263,10 @@ fn metrics_finite(sim: &Simulation) -> Result<(), String> {
         ));
     }
     for (name, v) in m.entries() {
-        if let MetricValue::Float(x) = v {
-            if !x.is_finite() {
-                return Err(format!("metric {name} = {x}"));
-            }
+        if let MetricValue::Float(x) = v
+            && !x.is_finite()
+        {
+            return Err(format!("metric {name} = {x}"));
         }
     }
     Ok(())

@@ -98,12 +98,12 @@ impl<'a> Figures<'a> {
     }
 
     fn frame(&mut self, sim: &Simulation) -> Result<(), Failure> {
-        if let Some(gif) = self.gif.as_mut() {
-            if self.last_frame != Some(sim.steps_taken()) {
-                let img = self.renderer.draw(&Scene::from_simulation(sim), &self.tracks);
-                gif.push(&img).map_err(|e| Failure::Other(e.into()))?;
-                self.last_frame = Some(sim.steps_taken());
-            }
+        if let Some(gif) = self.gif.as_mut()
+            && self.last_frame != Some(sim.steps_taken())
+        {
+            let img = self.renderer.draw(&Scene::from_simulation(sim), &self.tracks);
+            gif.push(&img).map_err(|e| Failure::Other(e.into()))?;
+            self.last_frame = Some(sim.steps_taken());
         }
         Ok(())
     }
@@ -111,7 +111,7 @@ impl<'a> Figures<'a> {
     /// Takes in the state before step `k` (call it once a step).
     pub fn observe(&mut self, sim: &Simulation, k: u64) -> Result<(), Failure> {
         self.tracks.record(sim);
-        if k % self.every == 0 { self.frame(sim) } else { Ok(()) }
+        if k.is_multiple_of(self.every) { self.frame(sim) } else { Ok(()) }
     }
 
     /// Draws the final state and writes the files.
@@ -168,10 +168,10 @@ pub fn render(args: &RenderArgs) -> Result<(), Failure> {
     let last = rec.frames.len() - 1;
     for (k, scene) in rec.frames.iter().enumerate() {
         tracks.push_scene(scene);
-        if let Some(g) = gif.as_mut() {
-            if k as u64 % every == 0 || k == last {
-                g.push(&renderer.draw(scene, &tracks)).map_err(|e| Failure::Other(e.into()))?;
-            }
+        if let Some(g) = gif.as_mut()
+            && ((k as u64).is_multiple_of(every) || k == last)
+        {
+            g.push(&renderer.draw(scene, &tracks)).map_err(|e| Failure::Other(e.into()))?;
         }
         if interrupted() {
             return Err(Failure::Interrupted);

@@ -90,10 +90,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         Ok(())
     })?;
     let n = sim.steps_taken();
-    if let Some(buf) = trajectory.as_mut() {
-        if last_row != Some(n) && (n % args.record_every == 0 || n == steps) {
-            trajectory_rows(&sim, buf);
-        }
+    if let Some(buf) = trajectory.as_mut()
+        && last_row != Some(n)
+        && (n % args.record_every == 0 || n == steps)
+    {
+        trajectory_rows(&sim, buf);
     }
     if let Some(mut r) = recorder.take() {
         // The last state always ends the recording (recording it twice is a no-op).

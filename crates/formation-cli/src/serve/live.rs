@@ -142,7 +142,7 @@ pub fn run(sim: &mut Simulation, hub: &Hub, inputs: &Receiver<Input>, pace: Pace
         while sim.time() + 0.5 * dt <= target {
             sim.step();
             n += 1;
-            if n % 16 == 0 && now.elapsed() > STEP_BUDGET {
+            if n.is_multiple_of(16) && now.elapsed() > STEP_BUDGET {
                 break;
             }
         }

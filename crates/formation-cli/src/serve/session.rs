@@ -167,10 +167,10 @@ impl Session {
             if let Flow::Stop = self.read_all(ws) {
                 return;
             }
-            if let Some(batch) = pending.take() {
-                if let Flow::Stop = self.forward(ws, &batch) {
-                    return;
-                }
+            if let Some(batch) = pending.take()
+                && let Flow::Stop = self.forward(ws, &batch)
+            {
+                return;
             }
             while let Ok(batch) = rx.try_recv() {
                 if let Flow::Stop = self.forward(ws, &batch) {

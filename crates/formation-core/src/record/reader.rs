@@ -47,10 +47,10 @@ impl Recording {
         let r = Reading { path: path.into() };
         let mut metadata = BTreeMap::new();
         for record in mcap::read::LinearReader::new(bytes).map_err(|e| r.mcap(e))? {
-            if let mcap::records::Record::Metadata(m) = record.map_err(|e| r.mcap(e))? {
-                if m.name == METADATA {
-                    metadata = m.metadata;
-                }
+            if let mcap::records::Record::Metadata(m) = record.map_err(|e| r.mcap(e))?
+                && m.name == METADATA
+            {
+                metadata = m.metadata;
             }
         }
         let goal = metadata

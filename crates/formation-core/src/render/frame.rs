@@ -194,12 +194,12 @@ impl Renderer {
         let lw = self.line_width();
         {
             let mut c = Canvas::new(&mut img);
-            if self.frame.goal {
-                if let Some((center, r)) = scene.goal {
-                    let p = self.to_pixel(center);
-                    let rp = r * self.scale;
-                    c.annulus(p[0], p[1], rp - f64::from(lw), rp, pal::GOAL);
-                }
+            if self.frame.goal
+                && let Some((center, r)) = scene.goal
+            {
+                let p = self.to_pixel(center);
+                let rp = r * self.scale;
+                c.annulus(p[0], p[1], rp - f64::from(lw), rp, pal::GOAL);
             }
             if self.frame.leader_path {
                 for w in scene.leader_path.windows(2) {

@@ -287,12 +287,12 @@ impl LatticeSites {
     /// The next site: its norm and offset (in units of `spacing`).
     fn next_site(&mut self) -> (i64, [f64; 2]) {
         loop {
-            if let Some(top) = self.pending.peek() {
-                if 4 * top.norm < self.ring_floor_times_4(self.next_ring) {
-                    let site = *top;
-                    self.pending.pop();
-                    return (site.norm, site.offset);
-                }
+            if let Some(top) = self.pending.peek()
+                && 4 * top.norm < self.ring_floor_times_4(self.next_ring)
+            {
+                let site = *top;
+                self.pending.pop();
+                return (site.norm, site.offset);
             }
             self.push_ring(self.next_ring);
             self.next_ring += 1;

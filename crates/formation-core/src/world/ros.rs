@@ -331,10 +331,10 @@ fn parse_line(line: &str) -> Result<Option<(String, YamlValue)>, String> {
         return Ok(None);
     }
     for marker in ["---", "..."] {
-        if let Some(rest) = body.strip_prefix(marker) {
-            if rest.is_empty() || rest.starts_with(is_blank) {
-                return check_trailing(rest).map(|()| None);
-            }
+        if let Some(rest) = body.strip_prefix(marker)
+            && (rest.is_empty() || rest.starts_with(is_blank))
+        {
+            return check_trailing(rest).map(|()| None);
         }
     }
     if body.len() != line.len() {
