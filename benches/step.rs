@@ -3,7 +3,8 @@
 //!
 //! Group `threads`: the N = 4096 holonomic step on a rayon pool of 1 and of 2 threads, with
 //! sonar on (`sonar`) and off (`pairs`: no sensing, so the step is the pair pass plus O(N)
-//! bookkeeping, ~0.1 ms of it; the pair pass itself is `pub(crate)`).
+//! bookkeeping, ~0.1 ms of it; the pair pass itself is `pub(crate)`), and the latter with
+//! `sim.kernel = "portable"` (`portable`: 4 lanes, sqrt and division, on any machine).
 //!
 //! `cargo bench --bench step`; the world is generated, seeded, and the same every run.
 
@@ -28,7 +29,7 @@ fn world() -> PathBuf {
 }
 
 /// `n` followers on a lattice that avoids the pillars, and a leader crossing the world.
-fn simulation(map: &std::path::Path, n: usize, kind: &str, sonar: bool) -> Simulation {
+fn simulation(map: &std::path::Path, n: usize, kind: &str, sonar: bool, kernel: &str) -> Simulation {
     let mut sites = Vec::new();
     let pitch = (2800.0 / n as f64).sqrt().min(2.0);
     let mut y = 1.0;
@@ -47,7 +48,7 @@ fn simulation(map: &std::path::Path, n: usize, kind: &str, sonar: bool) -> Simul
     assert_eq!(sites.len(), n, "the lattice does not fit {n} robots");
     let text = format!(
         "[world]\nmap = {:?}\n[robots]\nkind = \"{kind}\"\n[team]\nleader = [2.0, 2.0]\nfollowers = [{}]\n[leader]\npath = [[58.0, 58.0]]\n\
-         [links.vehicle]\nxi = 0.05\nd0 = 1.5\nd1 = 100.0\n[links.leader]\nxi = 0.05\nd0 = 6.0\n{}",
+         [links.vehicle]\nxi = 0.05\nd0 = 1.5\nd1 = 100.0\n[links.leader]\nxi = 0.05\nd0 = 6.0\n[sim]\nkernel = \"{kernel}\"\n{}",
         map.display().to_string(),
         sites.join(", "),
         if sonar { "" } else { "[sonar]\nbearings_deg = []\n" }
@@ -63,7 +64,7 @@ fn step(c: &mut Criterion) {
     group.sample_size(20);
     for (kind, sizes) in [("holonomic", &[256, 1024, 4096][..]), ("differential", &[1024, 4096][..])] {
         for &n in sizes {
-            let sim = simulation(&map, n, kind, true);
+            let sim = simulation(&map, n, kind, true, "auto");
             group.throughput(Throughput::Elements(n as u64));
             // Every measured step starts from the same state (the clone is not timed).
             group.bench_with_input(BenchmarkId::new(kind, n), &n, |b, _| {
@@ -79,8 +80,8 @@ fn threads(c: &mut Criterion) {
     let mut group = c.benchmark_group("threads");
     group.sample_size(20);
     let n = 4096;
-    for (what, sonar) in [("sonar", true), ("pairs", false)] {
-        let sim = simulation(&map, n, "holonomic", sonar);
+    for (what, sonar, kernel) in [("sonar", true, "auto"), ("pairs", false, "auto"), ("portable", false, "portable")] {
+        let sim = simulation(&map, n, "holonomic", sonar, kernel);
         for t in [1, 2] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().expect("a rayon pool");
             group.throughput(Throughput::Elements(n as u64));

@@ -176,17 +176,38 @@ fn wall_is_never_entered() {
 #[test]
 fn thread_count_determinism() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test05.toml");
-    let run = |threads: usize| {
+    let run = |threads: usize, kernel: &str| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let mut s = formation_core::load(&path, &[("sim.steps".into(), "400".into())]).unwrap();
+            let over = [("sim.steps".into(), "400".into()), ("sim.kernel".into(), format!("\"{kernel}\""))];
+            let mut s = formation_core::load(&path, &over).unwrap();
             s.run(400);
             (s.positions(), s.velocities(), s.sonar_readings().to_vec())
         })
     };
-    let one = run(1);
-    assert_eq!(one, run(2));
-    assert_eq!(one, run(3));
+    for kernel in ["auto", "portable"] {
+        let one = run(1, kernel);
+        assert_eq!(one, run(2, kernel), "{kernel}");
+        assert_eq!(one, run(3, kernel), "{kernel}");
+    }
+}
+
+/// The machine's kernel (8 lanes on AVX-512) and the portable one differ in the last bits
+/// of forces only: after 2 000 steps of Test 5 the robots are within a micrometre.
+#[test]
+fn both_pair_kernels_tell_the_same_story() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test05.toml");
+    let run = |kernel: &str| {
+        let over = [("sim.kernel".into(), format!("\"{kernel}\""))];
+        let mut s = formation_core::load(&path, &over).unwrap();
+        s.run(2000);
+        s.positions()
+    };
+    let (auto, portable) = (run("auto"), run("portable"));
+    let worst = auto.iter().zip(&portable).map(|(a, p)| (a[0] - p[0]).hypot(a[1] - p[1])).fold(0.0, f64::max);
+    assert!(worst < 1e-6, "{worst} m apart");
+    let err = formation_core::load(&path, &[("sim.kernel".into(), "\"fast\"".into())]).unwrap_err().to_string();
+    assert!(err.contains("kernel") && err.contains("fast"), "{err}");
 }
 
 fn load_thesis(name: &str) -> Simulation {

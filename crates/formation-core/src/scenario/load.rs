@@ -49,11 +49,18 @@ impl Scenario {
         for (key, value) in overrides {
             apply_override(&mut table, key, value)?;
         }
-        let mut scenario = Scenario::deserialize(toml::Value::Table(table)).map_err(|e| ScenarioError::Parse {
-            file: name.to_string(),
-            line: None,
-            message: one_line(e.message()),
-        })?;
+        let error = |message: String| ScenarioError::Parse { file: name.to_string(), line: None, message };
+        // Through text again where it can be written, so that an error can name its key.
+        let mut scenario = match toml::to_string(&table) {
+            Ok(text) => toml::from_str::<Scenario>(&text).map_err(|e| {
+                let message = one_line(e.message());
+                match e.span().and_then(|s| key_at(&text, s.start)) {
+                    Some(key) => error(format!("`{key}`: {message}")),
+                    None => error(message),
+                }
+            })?,
+            Err(_) => Scenario::deserialize(toml::Value::Table(table)).map_err(|e| error(one_line(e.message())))?,
+        };
         scenario.base_dir = base_dir.to_path_buf();
         scenario.source = name.to_string();
         scenario.validate()?;
@@ -89,6 +96,25 @@ pub fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result
     }
     cur.insert(last.to_string(), parsed);
     Ok(())
+}
+
+/// The dotted key of the entry at byte `at` of TOML `text` as the `toml` crate writes it
+/// (`[a.b]` headers, `key = value` lines).
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let before = text.get(..at)?;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next()?;
+    let key = line.split_once('=').map(|(k, _)| k.trim()).filter(|k| !k.is_empty() && !k.starts_with('['));
+    let table = before[..line_start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        l.strip_prefix('[').and_then(|h| h.trim_start_matches('[').split(']').next()).map(str::to_string)
+    });
+    match (table, key) {
+        (Some(t), Some(k)) => Some(format!("{t}.{k}")),
+        (None, Some(k)) => Some(k.to_string()),
+        (Some(t), None) => Some(t),
+        (None, None) => None,
+    }
 }
 
 fn one_line(s: &str) -> String {
@@ -128,6 +154,17 @@ mod tests {
         assert!(e.contains("wrld"), "{e}");
         let e = parse("[robots]\nradius = 1\n", &[]).unwrap_err().to_string();
         assert!(e.contains("world"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_override_names_its_key() {
+        let text = "[world]\nmap = \"a.png\"\n[sim]\nsteps = 10\n";
+        for (key, value) in [("sim.kernel", "\"fast\""), ("sim.neighbours", "3"), ("links.vehicle.xi", "\"big\"")] {
+            let err = parse(text, &[(key, value)]).unwrap_err().to_string();
+            assert!(err.contains(&format!("`{key}`")) && err.contains("s.toml (with --set)"), "{err}");
+        }
+        let err = parse(text, &[("sim.nope", "1")]).unwrap_err().to_string();
+        assert!(err.contains("nope"), "{err}");
     }
 
     #[test]

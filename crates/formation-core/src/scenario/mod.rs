@@ -392,6 +392,20 @@ pub enum NeighbourSearch {
     Grid,
 }
 
+/// `[sim] kernel`: which vectors the pair pass runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PairKernel {
+    /// The widest this CPU has: eight lanes without square root or division on x86-64 with
+    /// AVX-512F (forces to a few ulps), else `portable`. The same bits on every entry point
+    /// and thread count of one machine.
+    #[default]
+    Auto,
+    /// Four lanes, one correctly rounded square root and division a pair: the same bits on
+    /// every machine.
+    Portable,
+}
+
 /// `[sonar]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -516,6 +530,8 @@ pub struct SimConfig {
     pub stop_when_arrived: bool,
     /// How the pair pass finds neighbours.
     pub neighbours: NeighbourSearch,
+    /// Which vectors the pair pass runs on.
+    pub kernel: PairKernel,
 }
 
 impl Default for SimConfig {
@@ -529,6 +545,7 @@ impl Default for SimConfig {
             v_max: 6.0,
             stop_when_arrived: false,
             neighbours: NeighbourSearch::Auto,
+            kernel: PairKernel::Auto,
         }
     }
 }

@@ -9,6 +9,9 @@ mod measure;
 mod mutual;
 mod neighbours;
 mod pairs;
+// The one module with `unsafe`: AVX-512 intrinsics behind a run-time CPU check.
+#[allow(unsafe_code)]
+mod simd;
 mod step;
 
 use std::sync::Arc;

@@ -1,8 +1,9 @@
 //! The all-pairs pass of a flat team by Newton's third law: the interaction forces are
 //! central and equal in magnitude both ways (thesis 2.2, eq. 2.13: `F_ji = −F_ij` for a
 //! shared link), so each unordered pair of followers is evaluated once, its force added to
-//! one robot and taken from the other. That halves the square roots and divisions of
-//! [`super::pairs::interaction_force_fast`]'s rows, which bound it.
+//! one robot and taken from the other. That halves the work of
+//! [`super::pairs::interaction_force_fast`]'s rows (their square roots and divisions, or
+//! on AVX-512 their inverse square roots), with the same kernel on the same vectors.
 //!
 //! Two sets of pairs: every pair of followers (the thesis' d1 = 100 m), or, with a
 //! [`NeighbourGrid`], the pairs in neighbouring cells, each visited from the robot of the two
@@ -16,11 +17,12 @@
 use std::ops::Range;
 
 use rayon::prelude::*;
-use wide::f64x4;
 
 use super::neighbours::NeighbourGrid;
-use super::pairs::{FLOOR, ForProfile, INF4, Kernel, Lanes, Profile, lane_min, lane_sum, with_profile};
+use super::pairs::{FLOOR, ForProfile, Kernel, Lanes, Profile, with_profile};
+use super::simd::{ForVector, Vector, with_vector};
 use crate::potential::LinkParams;
+use crate::scenario::PairKernel;
 
 /// Blocks a pass is cut into at most: enough for two threads to balance, few enough that
 /// their buffers and their final sum stay small beside the pairs.
@@ -30,21 +32,41 @@ const MIN_BLOCK_ROWS: usize = 128;
 /// Rows an O(1)-a-row task of the final sum takes at least.
 const SUM_TASK: usize = 4096;
 
-/// Force sums and the nearest distance, one entry a row.
+/// Force sums and the least squared distance, one entry a row: three columns of one buffer,
+/// `stride` apart.
 #[derive(Debug, Clone, Default)]
 struct Sums {
-    fx: Vec<f64>,
-    fy: Vec<f64>,
-    near: Vec<f64>,
+    data: Vec<f64>,
+    n: usize,
+    stride: usize,
 }
 
 impl Sums {
-    /// `n` entries of nothing (no force, no neighbour), reusing the buffers.
+    /// `n` entries of nothing (no force, no neighbour), reusing the buffer.
+    ///
+    /// The columns start about 1 KiB apart modulo 4 KiB: at equal offsets a load from one
+    /// column would wait on a store to another that only looks the same to the CPU's
+    /// store-to-load check, which compares the address's low 12 bits.
     fn reset(&mut self, n: usize) {
-        for (v, empty) in [(&mut self.fx, 0.0), (&mut self.fy, 0.0), (&mut self.near, f64::INFINITY)] {
-            v.clear();
-            v.resize(n, empty);
-        }
+        self.n = n;
+        self.stride = n.next_multiple_of(512) + 136;
+        self.data.clear();
+        self.data.resize(2 * self.stride, 0.0);
+        self.data.resize(3 * self.stride, f64::INFINITY);
+    }
+
+    /// The columns (fx, fy, least r²).
+    fn columns(&self) -> [&[f64]; 3] {
+        let (n, s) = (self.n, self.stride);
+        [&self.data[..n], &self.data[s..s + n], &self.data[2 * s..2 * s + n]]
+    }
+
+    /// The columns (fx, fy, least r²), to write.
+    fn columns_mut(&mut self) -> [&mut [f64]; 3] {
+        let (n, s) = (self.n, self.stride);
+        let (fx, rest) = self.data.split_at_mut(s);
+        let (fy, near2) = rest.split_at_mut(s);
+        [&mut fx[..n], &mut fy[..n], &mut near2[..n]]
     }
 }
 
@@ -89,9 +111,16 @@ pub(crate) struct MutualPass {
 impl MutualPass {
     /// Sums the vehicle link `link` over the pairs of followers at `xs[1..]`, `ys[1..]` (the
     /// leader, at 0, is not in the pass): every pair, or with `grid` (rebuilt over the same
-    /// positions) those in neighbouring cells. False, with nothing computed, when `link` has
-    /// no SIMD profile.
-    pub fn run(&mut self, xs: &[f64], ys: &[f64], grid: Option<&NeighbourGrid>, link: &LinkParams) -> bool {
+    /// positions) those in neighbouring cells, on the vectors `kernel` picks. False, with
+    /// nothing computed, when `link` has no SIMD profile.
+    pub fn run(
+        &mut self,
+        xs: &[f64],
+        ys: &[f64],
+        grid: Option<&NeighbourGrid>,
+        link: &LinkParams,
+        kernel: PairKernel,
+    ) -> bool {
         let (xs, ys, partners) = match grid {
             Some(g) => (&g.xs[..], &g.ys[..], Partners::Grid(g)),
             None => (&xs[1..], &ys[1..], Partners::Later),
@@ -100,32 +129,30 @@ impl MutualPass {
         self.split(n, grid.is_none());
         // A block's partners reach no further than its last row's: the runs' ends grow with
         // the row (cells in row-major order).
-        for (b, sums) in self.blocks.iter_mut().enumerate() {
+        for b in 0..self.blocks.len() {
             let last = self.starts[b + 1].saturating_sub(1).max(self.starts[b]);
             let reach = if n == 0 { 0 } else { partners.of(last, n).iter().map(|r| r.end).max().unwrap_or(0) };
             self.ends[b] = reach.max(self.starts[b + 1]);
-            sums.reset(self.ends[b] - self.starts[b]);
         }
-        let pass = Pass { xs, ys, link, partners, starts: &self.starts, blocks: &mut self.blocks };
+        let (starts, ends) = (&self.starts, &self.ends);
+        let pass = Pass { xs, ys, link, partners, kernel, starts, ends, blocks: &mut self.blocks };
         if with_profile(link, pass).is_none() {
             return false;
         }
         self.gridded = grid.is_some();
         self.total.reset(n);
         let (starts, ends, blocks) = (&self.starts, &self.ends, &self.blocks);
-        (&mut self.total.fx, &mut self.total.fy, &mut self.total.near)
-            .into_par_iter()
-            .enumerate()
-            .with_min_len(SUM_TASK)
-            .for_each(|(k, (fx, fy, near))| {
-                // Blocks in order; block b holds rows from its first row to its partners' end.
-                let held = blocks.iter().zip(starts.iter().zip(ends)).take_while(|&(_, (&start, _))| start <= k);
-                for (sums, (&start, _)) in held.filter(|&(_, (_, &end))| k < end) {
-                    *fx += sums.fx[k - start];
-                    *fy += sums.fy[k - start];
-                    *near = near.min(sums.near[k - start]);
-                }
-            });
+        let [fx, fy, near2] = self.total.columns_mut();
+        (fx, fy, near2).into_par_iter().enumerate().with_min_len(SUM_TASK).for_each(|(k, (fx, fy, near2))| {
+            // Blocks in order; block b holds rows from its first row to its partners' end.
+            let held = blocks.iter().zip(starts.iter().zip(ends)).take_while(|&(_, (&start, _))| start <= k);
+            for (sums, (&start, _)) in held.filter(|&(_, (_, &end))| k < end) {
+                let [bx, by, bn] = sums.columns();
+                *fx += bx[k - start];
+                *fy += by[k - start];
+                *near2 = near2.min(bn[k - start]);
+            }
+        });
         true
     }
 
@@ -139,8 +166,10 @@ impl MutualPass {
             Some(g) if self.gridded => g.slot[i] as usize,
             _ => i - 1,
         };
-        let near = self.total.near[k];
-        (near >= FLOOR).then(|| (self.total.fx[k], self.total.fy[k], near, f64::INFINITY))
+        // √ of the least r² is the least r: √ is monotonic and correctly rounded.
+        let [fx, fy, near2] = self.total.columns();
+        let near = near2[k].sqrt();
+        (near >= FLOOR).then(|| (fx[k], fy[k], near, f64::INFINITY))
     }
 
     /// Cuts `n` rows into blocks: over all pairs of about equal pair counts (row k has the
@@ -178,95 +207,131 @@ struct Pass<'a> {
     ys: &'a [f64],
     link: &'a LinkParams,
     partners: Partners<'a>,
+    kernel: PairKernel,
     starts: &'a [usize],
+    ends: &'a [usize],
     blocks: &'a mut [Sums],
 }
 
 impl ForProfile for Pass<'_> {
     type Output = ();
     fn run<P: Profile, const BUMP: bool>(self, profile: P) {
-        let Self { xs, ys, link, partners, starts, blocks } = self;
+        let Self { xs, ys, link, partners, kernel, starts, ends, blocks } = self;
         blocks.par_iter_mut().enumerate().for_each(|(b, sums)| {
-            for k in starts[b]..starts[b + 1] {
-                let kernel = Kernel::new(profile, link, xs[k], ys[k]);
-                let mut acc = Lanes::EMPTY;
-                for run in partners.of(k, xs.len()).into_iter().filter(|r| !r.is_empty()) {
-                    partner_run::<P, BUMP>(&kernel, &mut acc, [xs, ys], run, sums, starts[b]);
-                }
-                let own = k - starts[b];
-                sums.fx[own] += lane_sum(acc.fx);
-                sums.fy[own] += lane_sum(acc.fy);
-                sums.near[own] = sums.near[own].min(lane_min(acc.near));
-            }
+            sums.reset(ends[b] - starts[b]);
+            // Inside the task: a rayon closure is compiled as a function of its own.
+            let rows = starts[b]..starts[b + 1];
+            with_vector(kernel, Block::<P, BUMP> { xs, ys, link, partners, rows, sums, profile });
         });
     }
 }
 
+/// One block's rows, as a [`ForVector`].
+struct Block<'a, P, const BUMP: bool> {
+    xs: &'a [f64],
+    ys: &'a [f64],
+    link: &'a LinkParams,
+    partners: Partners<'a>,
+    rows: Range<usize>,
+    sums: &'a mut Sums,
+    profile: P,
+}
+
+impl<P: Profile, const BUMP: bool> ForVector for Block<'_, P, BUMP> {
+    type Output = ();
+    #[inline(always)]
+    fn run<V: Vector>(self) {
+        let Self { xs, ys, link, partners, rows, sums, profile } = self;
+        let (n, base) = (xs.len(), rows.start);
+        let kernel = Kernel::<P, V>::new(profile, link, 0.0, 0.0);
+        for k in rows {
+            // A function, not a closure: a closure would not be compiled with the wider vectors.
+            row::<P, V, BUMP>(&kernel, k, partners.of(k, n), [xs, ys], sums, base);
+        }
+    }
+}
+
+/// Row k (at `kernel` moved to its position) against the partners `runs`, its sums added
+/// to its own entry in `sums` (indexed from row `base`).
+#[inline(always)]
+fn row<P: Profile, V: Vector, const BUMP: bool>(
+    kernel: &Kernel<P, V>,
+    k: usize,
+    runs: [Range<usize>; 2],
+    [xs, ys]: [&[f64]; 2],
+    sums: &mut Sums,
+    base: usize,
+) {
+    let kernel = kernel.at(xs[k], ys[k]);
+    let mut acc = Lanes::empty();
+    for run in runs.into_iter().filter(|r| !r.is_empty()) {
+        partner_run::<P, V, BUMP>(&kernel, &mut acc, [xs, ys], run, sums, base);
+    }
+    let own = k - base;
+    let [fx, fy, near2] = sums.columns_mut();
+    fx[own] += acc.fx.sum();
+    fy[own] += acc.fy.sum();
+    near2[own] = near2[own].min(acc.near2.least());
+}
+
 /// Row k (its kernel, its running sums `acc`) against the partners `run`, whose reactions go
-/// to `out` (indexed from row `base`). The last partial chunk is padded with row k's own
+/// to `out` (indexed from row `base`). The last partial vector is padded with row k's own
 /// position and masked.
 #[inline(always)]
-fn partner_run<P: Profile, const BUMP: bool>(
-    kernel: &Kernel<P>,
-    acc: &mut Lanes,
+fn partner_run<P: Profile, V: Vector, const BUMP: bool>(
+    kernel: &Kernel<P, V>,
+    acc: &mut Lanes<V>,
     [xs, ys]: [&[f64]; 2],
     run: Range<usize>,
     out: &mut Sums,
     base: usize,
 ) {
+    let w = V::LANES;
     let at = run.start - base..run.end - base;
-    let (fx, fy, near) = (&mut out.fx[at.clone()], &mut out.fy[at.clone()], &mut out.near[at]);
-    let full = run.len() / 4 * 4;
+    let [fx, fy, near2] = out.columns_mut().map(|c| &mut c[at.clone()]);
+    let full = run.len() / w * w;
     let (xc, x_rest) = xs[run.clone()].split_at(full);
     let (yc, y_rest) = ys[run].split_at(full);
     let (fxc, fx_rest) = fx.split_at_mut(full);
     let (fyc, fy_rest) = fy.split_at_mut(full);
-    let (nc, n_rest) = near.split_at_mut(full);
+    let (nc, n_rest) = near2.split_at_mut(full);
     // `chunks_exact` so that the loads and stores carry no bounds checks.
-    let react = fxc.chunks_exact_mut(4).zip(fyc.chunks_exact_mut(4)).zip(nc.chunks_exact_mut(4));
-    for ((x, y), ((rx, ry), rn)) in xc.chunks_exact(4).zip(yc.chunks_exact(4)).zip(react) {
-        pair::<P, BUMP>(kernel, acc, [x, y], [rx, ry, rn], f64x4::ZERO);
+    let react = fxc.chunks_exact_mut(w).zip(fyc.chunks_exact_mut(w)).zip(nc.chunks_exact_mut(w));
+    for ((x, y), ((rx, ry), rn)) in xc.chunks_exact(w).zip(yc.chunks_exact(w)).zip(react) {
+        let (x, y) = (V::load(x), V::load(y));
+        let react = [rx, ry, rn].map(|v| (V::load(v), v));
+        pair::<P, V, BUMP>(kernel, acc, [x, y], react, V::none());
     }
     let rest = x_rest.len();
     if rest > 0 {
-        let pad = |v: &[f64], fill: f64| {
-            let mut a = [fill; 4];
-            a[..rest].copy_from_slice(v);
-            a
-        };
-        let (x0, y0) = (kernel.x0.to_array()[0], kernel.y0.to_array()[0]);
-        let (x, y) = (pad(x_rest, x0), pad(y_rest, y0));
-        let mut react = [pad(fx_rest, 0.0), pad(fy_rest, 0.0), pad(n_rest, f64::INFINITY)];
-        let skip = f64x4::new([0.0, 1.0, 2.0, 3.0]).simd_ge(f64x4::splat(rest as f64));
-        let [rx, ry, rn] = &mut react;
-        pair::<P, BUMP>(kernel, acc, [&x, &y], [rx, ry, rn], skip);
-        for (v, r) in [fx_rest, fy_rest, n_rest].into_iter().zip(&react) {
-            v.copy_from_slice(&r[..rest]);
-        }
+        let (x0, y0) = (kernel.x0.least(), kernel.y0.least());
+        let (x, y) = (V::load_partial(x_rest, x0), V::load_partial(y_rest, y0));
+        let react =
+            [(fx_rest, 0.0), (fy_rest, 0.0), (n_rest, f64::INFINITY)].map(|(v, fill)| (V::load_partial(v, fill), v));
+        pair::<P, V, BUMP>(kernel, acc, [x, y], react, V::from_lane(rest));
     }
 }
 
-/// One chunk of four partners j of robot k: their pair forces added to k's running sums and
-/// taken from theirs, the distance to both nearest ones; `skip` masks lanes to leave out.
+/// One vector of partners j of robot k: their pair forces added to k's running sums and
+/// taken from theirs (`react`: their sums, and where they go), the least `r²` to both;
+/// `skip` masks lanes to leave out.
 #[inline(always)]
-fn pair<P: Profile, const BUMP: bool>(
-    kernel: &Kernel<P>,
-    acc: &mut Lanes,
-    [x, y]: [&[f64]; 2],
-    [fx, fy, near]: [&mut [f64]; 3],
-    skip: f64x4,
+fn pair<P: Profile, V: Vector, const BUMP: bool>(
+    kernel: &Kernel<P, V>,
+    acc: &mut Lanes<V>,
+    [x, y]: [V; 2],
+    [(fx, fx_out), (fy, fy_out), (near2, near2_out)]: [(V, &mut [f64]); 3],
+    skip: V::Mask,
 ) {
-    let four = |v: &[f64]| f64x4::new([v[0], v[1], v[2], v[3]]);
-    let (dx, dy) = (four(x) - kernel.x0, four(y) - kernel.y0);
-    let (w, r) = kernel.weight::<BUMP>(dx, dy, skip);
-    let (gx, gy) = (w * dx, w * dy);
-    let r = skip.select(INF4, r);
-    acc.fx += gx;
-    acc.fy += gy;
-    acc.near = r.fast_min(acc.near);
-    fx.copy_from_slice(&(four(fx) - gx).to_array());
-    fy.copy_from_slice(&(four(fy) - gy).to_array());
-    near.copy_from_slice(&r.fast_min(four(near)).to_array());
+    let (dx, dy) = (x - kernel.x0, y - kernel.y0);
+    let (w, r2) = kernel.weight::<BUMP>(dx, dy, skip);
+    let r2 = V::select(skip, V::splat(f64::INFINITY), r2);
+    acc.fx = w.mul_add(dx, acc.fx);
+    acc.fy = w.mul_add(dy, acc.fy);
+    acc.near2 = r2.min(acc.near2);
+    w.neg_mul_add(dx, fx).store(fx_out);
+    w.neg_mul_add(dy, fy).store(fy_out);
+    r2.min(near2).store(near2_out);
 }
 
 #[cfg(test)]
@@ -274,6 +339,9 @@ mod tests {
     use super::*;
     use crate::potential::{Bump, PotentialKind};
     use rand::{RngExt, SeedableRng};
+
+    /// Both kernels: what the machine has, and the portable one.
+    const KERNELS: [PairKernel; 2] = [PairKernel::Auto, PairKernel::Portable];
 
     /// `n` positions drawn uniformly in ±`spread` on both axes.
     fn scattered(rng: &mut rand_pcg::Pcg64, n: usize, spread: f64) -> (Vec<f64>, Vec<f64>) {
@@ -308,14 +376,15 @@ mod tests {
         let mut m = MutualPass::default();
         for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
             for bump in [None, Some(Bump { a: 9.0, b: 12.0 })] {
-                for n in [2, 3, 4, 5, 6, 7, 9, 130, 259, 700] {
+                let sizes = [2, 3, 4, 5, 6, 7, 8, 9, 17, 130, 259, 700];
+                for (n, kernel) in sizes.into_iter().flat_map(|n| KERNELS.map(|k| (n, k))) {
                     let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
                     let spread = (n as f64).sqrt() * 2.0;
                     let (mut xs, mut ys) = scattered(&mut rng, n, spread);
                     if n > 6 {
                         (xs[5], ys[5]) = (xs[2], ys[2]);
                     }
-                    assert!(m.run(&xs, &ys, None, &link));
+                    assert!(m.run(&xs, &ys, None, &link, kernel));
                     for i in 1..n {
                         let (mut fx, mut fy, mut near, mut scale) = (0.0, 0.0, f64::INFINITY, 0.0);
                         for j in (1..n).filter(|&j| j != i) {
@@ -327,7 +396,7 @@ mod tests {
                                 (fx, fy, scale) = (fx + f * dx / r, fy + f * dy / r, scale + f.abs());
                             }
                         }
-                        let what = format!("{kind:?} {bump:?} n={n} i={i}");
+                        let what = format!("{kind:?} {bump:?} {kernel:?} n={n} i={i}");
                         match m.row(i, None) {
                             Some((gx, gy, g_near, other)) => {
                                 let tol = 1e-12 * scale;
@@ -355,13 +424,16 @@ mod tests {
         let (xs, ys) = scattered(&mut rng, n, 20.0);
         let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 30.0, bump: None };
         let mut m = MutualPass::default();
-        assert!(m.run(&xs, &ys, None, &link));
-        let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
-        for i in 1..n {
-            let (fx, fy, _, _) = m.row(i, None).expect("no close pair");
-            (sx, sy, scale) = (sx + fx, sy + fy, scale + fx.abs() + fy.abs());
+        for kernel in KERNELS {
+            assert!(m.run(&xs, &ys, None, &link, kernel));
+            let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
+            for i in 1..n {
+                let (fx, fy, _, _) = m.row(i, None).expect("no close pair");
+                (sx, sy, scale) = (sx + fx, sy + fy, scale + fx.abs() + fy.abs());
+            }
+            let net = sx.abs().max(sy.abs());
+            assert!(scale > 1.0 && net <= 1e-12 * scale, "{kernel:?}: ({sx}, {sy}) of {scale}");
         }
-        assert!(scale > 1.0 && sx.abs() <= 1e-12 * scale && sy.abs() <= 1e-12 * scale, "({sx}, {sy}) of {scale}");
     }
 
     #[test]
@@ -371,22 +443,24 @@ mod tests {
         let n = 1001;
         let (xs, ys) = scattered(&mut rng, n, 30.0);
         let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 40.0, bump: None };
-        let sums = |threads: usize| {
+        let sums = |threads: usize, kernel: PairKernel| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
             let mut m = MutualPass::default();
-            pool.install(|| assert!(m.run(&xs, &ys, None, &link)));
+            pool.install(|| assert!(m.run(&xs, &ys, None, &link, kernel)));
             assert!(m.blocks.len() > 2);
             (1..n).map(|i| m.row(i, None).map(|(fx, fy, near, _)| [fx, fy, near].map(f64::to_bits))).collect::<Vec<_>>()
         };
-        let one = sums(1);
-        assert_eq!(one, sums(2));
-        assert_eq!(one, sums(3));
+        for kernel in KERNELS {
+            let one = sums(1, kernel);
+            assert_eq!(one, sums(2, kernel), "{kernel:?}");
+            assert_eq!(one, sums(3, kernel), "{kernel:?}");
+        }
     }
 
     #[test]
     fn navigation_has_no_pair_profile() {
         let link = LinkParams { kind: PotentialKind::Navigation, xi: 1.0, d0: 1.0, d1: 10.0, bump: None };
-        assert!(!MutualPass::default().run(&[0.0, 1.0, 2.0], &[0.0; 3], None, &link));
+        assert!(!MutualPass::default().run(&[0.0, 1.0, 2.0], &[0.0; 3], None, &link, PairKernel::Auto));
     }
 
     #[test]
@@ -403,14 +477,16 @@ mod tests {
                 let (mut xs, mut ys) = scattered(&mut rng, n, spread);
                 (xs[3], ys[3]) = (xs[1], ys[1]);
                 assert!(grid.rebuild(&xs, &ys, &[], link.cutoff()));
-                let sums = |threads: usize| {
+                let sums = |threads: usize, kernel: PairKernel| {
                     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
                     let mut m = MutualPass::default();
-                    pool.install(|| assert!(m.run(&xs, &ys, Some(&grid), &link)));
+                    pool.install(|| assert!(m.run(&xs, &ys, Some(&grid), &link, kernel)));
                     (1..n).map(|i| m.row(i, Some(&grid))).collect::<Vec<_>>()
                 };
-                let one = sums(1);
-                assert_eq!(one, sums(2), "n={n}");
+                let one = sums(1, PairKernel::Auto);
+                assert_eq!(one, sums(2, PairKernel::Auto), "n={n}");
+                let portable = sums(1, PairKernel::Portable);
+                assert_eq!(portable, sums(2, PairKernel::Portable), "n={n}");
                 for i in 1..n {
                     let (mut fx, mut fy, mut near, mut scale) = (0.0, 0.0, f64::INFINITY, 0.0);
                     for j in (1..n).filter(|&j| j != i) {
@@ -422,16 +498,21 @@ mod tests {
                             (fx, fy, scale) = (fx + f * dx / r, fy + f * dy / r, scale + f.abs());
                         }
                     }
-                    let what = format!("{bump:?} n={n} i={i}");
-                    match one[i - 1] {
-                        Some((gx, gy, g_near, _)) => {
-                            let tol = 1e-12 * scale;
-                            assert!((gx - fx).abs() <= tol && (gy - fy).abs() <= tol, "{what}: {gx} {gy} vs {fx} {fy}");
-                            if near <= link.cutoff() {
-                                assert_eq!(g_near, near, "{what}");
+                    for (kernel, sums) in KERNELS.iter().zip([&one, &portable]) {
+                        let what = format!("{bump:?} {kernel:?} n={n} i={i}");
+                        match sums[i - 1] {
+                            Some((gx, gy, g_near, _)) => {
+                                let tol = 1e-12 * scale;
+                                let err = (gx - fx).abs().max((gy - fy).abs());
+                                assert!(err <= tol, "{what}: {gx} {gy} vs {fx} {fy}");
+                                if near <= link.cutoff() {
+                                    assert_eq!(g_near, near, "{what}");
+                                }
+                            }
+                            None => {
+                                assert!(near < FLOOR && (i == 1 || i == 3), "{what}: fallback without a close pair")
                             }
                         }
-                        None => assert!(near < FLOOR && (i == 1 || i == 3), "{what}: fallback without a close pair"),
                     }
                 }
             }

@@ -7,9 +7,10 @@
 //! * [`interaction_force`], scalar, with a per-link closure (link breaking while tracking,
 //!   thesis 3.3.2).
 //! * [`interaction_force_fast`], the common case where no link is broken: one `match` on the
-//!   potential kind and the bump per robot, then a branch-free 4-lane SIMD loop over the
-//!   candidates (robot i itself and its leader discarded by a select) with one sqrt and one
-//!   division a pair; the lanes are summed in a fixed order at the end.
+//!   potential kind and the bump per robot, then a branch-free SIMD loop over the candidates
+//!   (robot i itself and its leader discarded by a select) on the machine's vectors
+//!   ([`super::simd`]: 4 lanes with one sqrt and one division a pair, or 8 lanes with
+//!   neither); the lanes are summed in a fixed order at the end.
 //!
 //! The candidates are every follower, or with a [`NeighbourGrid`] the followers in the 3 × 3
 //! cells around robot i. A flat team with no link to break takes its vehicle sums from a
@@ -18,12 +19,11 @@
 //! order that depends only on the state, so results are bit-identical on any number of
 //! threads.
 
-use wide::f64x4;
-
 use super::mutual::MutualPass;
 use super::neighbours::NeighbourGrid;
+use super::simd::{ForVector, Vector, with_vector};
 use crate::potential::{Bump, LinkParams, PotentialKind};
-use crate::scenario::Unlinked;
+use crate::scenario::{PairKernel, Unlinked};
 use crate::topology::{LANE_CLASS, LANE_GROUP, Topology};
 pub(crate) use crate::tracking::Link;
 
@@ -43,6 +43,8 @@ pub(crate) struct PairInputs<'a> {
     /// The flat team's vehicle sums, already taken pair by pair ([`MutualPass`]), when the
     /// pass uses them.
     pub mutual: Option<&'a MutualPass>,
+    /// The vectors the SIMD kernel runs on.
+    pub kernel: PairKernel,
 }
 
 /// The pass's result for one follower.
@@ -205,204 +207,233 @@ fn leader_term(p: &PairInputs<'_>, i: usize, target: [f64; 2], leader: &LinkPara
     s
 }
 
-/// The force weight `w(r) = f(r)/r` of one potential profile, four lanes at a time, so
-/// that the pair force is `w·(dx, dy)`: one division a pair and no other.
+/// The force weight `w(r) = f(r)/r` of one potential profile, a vector of pairs at a time,
+/// so that the pair force is `w·(dx, dy)`: from `r²` and `1/r`, with no square root or
+/// division of its own.
 pub(super) trait Profile: Copy + Send + Sync {
-    /// `f(r)/r` where `r = √r2`. Lanes with `r2 = 0` may hold anything: the caller drops them.
-    fn weight(self, r: f64x4, r2: f64x4) -> f64x4;
+    /// `f(r)/r` from `r2 = r²` and `inv = 1/r`. Lanes with `r = 0` may hold anything: the
+    /// caller drops them.
+    fn weight<V: Vector>(self, r2: V, inv: V) -> V;
 }
 
-/// V_I3: `f/r = ξ (r − d0³/r²)`. [`crate::potential::raw_magnitude`] floors r at 1e-9 m;
-/// [`interaction_force_fast`] leaves rows with a neighbour that close to the scalar path.
+/// V_I3: `f/r = ξ (r − d0³/r²) = ξ (1/r) (r² − d0³ (1/r))`.
+/// [`crate::potential::raw_magnitude`] floors r at 1e-9 m; [`interaction_force_fast`]
+/// leaves rows with a neighbour that close to the scalar path.
 #[derive(Clone, Copy)]
 pub(super) struct CubicLog {
-    xi: f64x4,
-    d03: f64x4,
+    xi: f64,
+    d03: f64,
 }
 
 impl Profile for CubicLog {
     #[inline(always)]
-    fn weight(self, r: f64x4, r2: f64x4) -> f64x4 {
-        self.xi * (r - self.d03 / r2)
+    fn weight<V: Vector>(self, r2: V, inv: V) -> V {
+        V::splat(self.d03).neg_mul_add(inv, r2) * (V::splat(self.xi) * inv)
     }
 }
 
-/// V_I1: `f/r = ξ (r − d0) / r`.
+/// V_I1: `f/r = ξ (r − d0) / r = ξ − ξ d0 (1/r)`.
 #[derive(Clone, Copy)]
 pub(super) struct Quadratic {
-    xi: f64x4,
-    d0: f64x4,
+    xi: f64,
+    xi_d0: f64,
 }
 
 impl Profile for Quadratic {
     #[inline(always)]
-    fn weight(self, r: f64x4, _r2: f64x4) -> f64x4 {
-        self.xi * (r - self.d0) / r
+    fn weight<V: Vector>(self, _r2: V, inv: V) -> V {
+        V::splat(self.xi_d0).neg_mul_add(inv, V::splat(self.xi))
     }
 }
 
-/// V_I2: `f/r = ±ξ / r` (`+` beyond d0, `−` inside it, 0 at d0 exactly).
+/// V_I2: `f/r = ±ξ / r` (`+` beyond d0, `−` inside it, 0 at d0 exactly), the sides told by
+/// `r²` as exactly as the scalar path's `r`.
 #[derive(Clone, Copy)]
 pub(super) struct Conic {
-    xi: f64x4,
-    d0: f64x4,
+    xi: f64,
+    beyond: f64,
+    inside: f64,
 }
 
 impl Profile for Conic {
     #[inline(always)]
-    fn weight(self, r: f64x4, _r2: f64x4) -> f64x4 {
-        let f = r.simd_gt(self.d0).select(self.xi, f64x4::ZERO) - r.simd_lt(self.d0).select(self.xi, f64x4::ZERO);
-        f / r
+    fn weight<V: Vector>(self, r2: V, inv: V) -> V {
+        let (xi, zero) = (V::splat(self.xi), V::splat(0.0));
+        (V::select(r2.gt(V::splat(self.beyond)), xi, zero) - V::select(r2.lt(V::splat(self.inside)), xi, zero)) * inv
     }
+}
+
+/// The largest `r²` whose square root is at most `d`: `r² > squared_at_most(d)` exactly
+/// when `√r² > d` (√ correctly rounded, as the scalar path takes it), whichever way a
+/// kernel approximates `√r²`.
+fn squared_at_most(d: f64) -> f64 {
+    if !d.is_finite() || d <= 0.0 {
+        return d * d.abs();
+    }
+    let mut d2 = d * d;
+    while d2.sqrt() > d {
+        d2 = d2.next_down();
+    }
+    while d2.next_up().sqrt() <= d {
+        d2 = d2.next_up();
+    }
+    d2
+}
+
+/// The least `r²` whose square root is at least `d`: `r² < squared_at_least(d)` exactly
+/// when `√r² < d`.
+fn squared_at_least(d: f64) -> f64 {
+    if !d.is_finite() || d <= 0.0 {
+        return d * d.abs();
+    }
+    let mut d2 = d * d;
+    while d2.sqrt() < d {
+        d2 = d2.next_up();
+    }
+    while d2.next_down().sqrt() >= d {
+        d2 = d2.next_down();
+    }
+    d2
 }
 
 /// The constants of one robot's SIMD row.
 #[derive(Clone, Copy)]
-pub(super) struct Kernel<P> {
+pub(super) struct Kernel<P, V> {
     profile: P,
     bump: Bump,
-    cut: f64x4,
-    pub x0: f64x4,
-    pub y0: f64x4,
-    /// Robot i's class, group and index (GROUPS only).
-    class: f64x4,
-    group: f64x4,
+    /// The bump's band `a < r ≤ b` as bounds on r².
+    band2: [f64; 2],
+    cut2: V,
+    pub x0: V,
+    pub y0: V,
+    /// Robot i's class and group (GROUPS only).
+    class: V,
+    group: V,
     /// Whether unlinked pairs keep their repulsive part.
     repulsive: bool,
 }
 
-/// Four-lane running sums: force, nearest, nearest of another group.
+/// Running sums, a lane each: force, and the least `r²` of all and of another group.
 #[derive(Clone, Copy)]
-pub(super) struct Lanes {
-    pub fx: f64x4,
-    pub fy: f64x4,
-    pub near: f64x4,
-    other: f64x4,
+pub(super) struct Lanes<V> {
+    pub fx: V,
+    pub fy: V,
+    pub near2: V,
+    other2: V,
 }
 
-pub(super) const INF4: f64x4 = f64x4::splat(f64::INFINITY);
-
-/// A row's lane sums, `(l0 + l1) + (l2 + l3)` whatever the target's vector width.
-#[inline(always)]
-pub(super) fn lane_sum(v: f64x4) -> f64 {
-    let [l0, l1, l2, l3] = v.to_array();
-    (l0 + l1) + (l2 + l3)
+impl<V: Vector> Lanes<V> {
+    #[inline(always)]
+    pub(super) fn empty() -> Self {
+        let (zero, inf) = (V::splat(0.0), V::splat(f64::INFINITY));
+        Self { fx: zero, fy: zero, near2: inf, other2: inf }
+    }
 }
 
-/// The least of the four lanes.
-#[inline(always)]
-pub(super) fn lane_min(v: f64x4) -> f64 {
-    v.to_array().into_iter().fold(f64::INFINITY, |m, r| if r < m { r } else { m })
-}
-
-impl Lanes {
-    pub(super) const EMPTY: Self = Self { fx: f64x4::ZERO, fy: f64x4::ZERO, near: INF4, other: INF4 };
-}
-
-impl<P: Profile> Kernel<P> {
+impl<P: Profile, V: Vector> Kernel<P, V> {
     /// Robot i's row constants, at `(x0, y0)`, for the link `link` of `profile`.
     #[inline(always)]
     pub(super) fn new(profile: P, link: &LinkParams, x0: f64, y0: f64) -> Self {
+        let bump = link.bump.unwrap_or(Bump { a: f64::INFINITY, b: f64::INFINITY });
         Self {
             profile,
-            bump: link.bump.unwrap_or(Bump { a: f64::INFINITY, b: f64::INFINITY }),
-            cut: f64x4::splat(link.cutoff()),
-            x0: f64x4::splat(x0),
-            y0: f64x4::splat(y0),
-            class: f64x4::ZERO,
-            group: f64x4::ZERO,
+            bump,
+            band2: [squared_at_most(bump.a), squared_at_most(bump.b)],
+            cut2: V::splat(squared_at_most(link.cutoff())),
+            x0: V::splat(x0),
+            y0: V::splat(y0),
+            class: V::splat(0.0),
+            group: V::splat(0.0),
             repulsive: false,
         }
     }
 
-    /// The weights `w = f(r)/r` of four candidates at offsets `(dx, dy)` from robot i, and
-    /// their distances r; zero beyond the cutoff and in the lanes `skip` masks.
-    ///
-    /// A neighbour closer than 1e-9 m may make its weight infinite or NaN: the callers
-    /// discard a row whose nearest distance is that small.
+    /// The same constants for a robot at `(x0, y0)`.
     #[inline(always)]
-    pub(super) fn weight<const BUMP: bool>(&self, dx: f64x4, dy: f64x4, skip: f64x4) -> (f64x4, f64x4) {
-        // The same operations as the scalar path up to r, so r (and the nearest) are exact.
-        let r2 = dx * dx + dy * dy;
-        let r = r2.sqrt();
-        let mut w = self.profile.weight(r, r2);
-        if BUMP {
-            // β is 1 up to a and 0 beyond b = the cutoff: only the band between needs sin².
-            let (a, b) = (f64x4::splat(self.bump.a), f64x4::splat(self.bump.b));
-            if (r.simd_gt(a) & r.simd_le(b) & !skip).any() {
-                w *= f64x4::new(r.to_array().map(|r| self.bump.value(r)));
-            }
-        }
-        // `r > cutoff` rather than `r ≤ cutoff`: a NaN position propagates, as in the scalar path.
-        ((r.simd_gt(self.cut) | skip).select(f64x4::ZERO, w), r)
+    pub(super) fn at(&self, x0: f64, y0: f64) -> Self {
+        Self { x0: V::splat(x0), y0: V::splat(y0), ..*self }
     }
 
-    /// One chunk of four candidates; `skip` masks the lanes to leave out.
+    /// The weights `w = f(r)/r` of a vector of candidates at offsets `(dx, dy)` from robot
+    /// i, and their `r²`; zero beyond the cutoff and in the lanes `skip` masks.
+    ///
+    /// `r² = dx² + dy²` with the scalar path's operations, so the distances compared with
+    /// the cutoff and the nearest distances (`√` of the least `r²`) are exact. A neighbour
+    /// closer than 1e-9 m may make its weight infinite or NaN: the callers discard a row
+    /// whose nearest distance is that small.
+    #[inline(always)]
+    pub(super) fn weight<const BUMP: bool>(&self, dx: V, dy: V, skip: V::Mask) -> (V, V) {
+        let r2 = dx * dx + dy * dy;
+        let mut w = self.profile.weight(r2, V::inverse_root(r2));
+        if BUMP {
+            // β is 1 up to a and 0 beyond b = the cutoff: only the band between needs sin².
+            let [a2, b2] = self.band2.map(V::splat);
+            if V::any(r2.gt(a2) & r2.le(b2) & !skip) {
+                w = w * r2.map(|r2| self.bump.value(r2.sqrt()));
+            }
+        }
+        // `r² > cut²` rather than `r² ≤ cut²`: a NaN position propagates, as in the scalar path.
+        (V::select(r2.gt(self.cut2) | skip, V::splat(0.0), w), r2)
+    }
+
+    /// One vector of candidates; `skip` masks the lanes to leave out.
     ///
     /// Branch-free: the cutoff, the unlinked pairs and the skipped lanes are selects.
     #[inline(always)]
     fn chunk<const BUMP: bool, const GROUPS: bool>(
         &self,
-        acc: &mut Lanes,
-        x: f64x4,
-        y: f64x4,
-        [class, group]: [f64x4; 2],
-        skip: f64x4,
+        acc: &mut Lanes<V>,
+        x: V,
+        y: V,
+        [class, group]: [V; 2],
+        skip: V::Mask,
     ) {
-        const ZERO: f64x4 = f64x4::ZERO;
+        let (zero, inf) = (V::splat(0.0), V::splat(f64::INFINITY));
         let (dx, dy) = (x - self.x0, y - self.y0);
-        let (mut w, r) = self.weight::<BUMP>(dx, dy, skip);
+        let (mut w, r2) = self.weight::<BUMP>(dx, dy, skip);
         if GROUPS {
             // Unlinked robots (a group leader's own members among them) repel or are ignored.
-            let unlinked = if self.repulsive { w.simd_lt(ZERO).select(w, ZERO) } else { ZERO };
-            w = class.simd_eq(self.class).select(w, unlinked);
-            acc.other = (skip | group.simd_eq(self.group)).select(INF4, r).fast_min(acc.other);
+            let unlinked = if self.repulsive { V::select(w.lt(zero), w, zero) } else { zero };
+            w = V::select(class.eq(self.class), w, unlinked);
+            acc.other2 = V::select(skip | group.eq(self.group), inf, r2).min(acc.other2);
         }
-        acc.fx += w * dx;
-        acc.fy += w * dy;
-        acc.near = skip.select(INF4, r).fast_min(acc.near);
+        acc.fx = w.mul_add(dx, acc.fx);
+        acc.fy = w.mul_add(dy, acc.fy);
+        acc.near2 = V::select(skip, inf, r2).min(acc.near2);
     }
 
     /// A run of candidates (the topology's `lanes` read only with GROUPS), leaving out the
-    /// entries at positions `skips` (`usize::MAX` for none). The last partial chunk is padded
-    /// with robot i's own position and masked.
+    /// entries at positions `skips` (`usize::MAX` for none). The last partial vector is
+    /// padded with robot i's own position and masked.
     #[inline(always)]
     fn run<const BUMP: bool, const GROUPS: bool>(
         &self,
-        acc: &mut Lanes,
+        acc: &mut Lanes<V>,
         xs: &[f64],
         ys: &[f64],
         lanes: [&[f64]; 2],
         skips: [usize; 2],
     ) {
-        let lane = f64x4::new([0.0, 1.0, 2.0, 3.0]);
+        let w = V::LANES;
         let mask = |c: usize| {
-            let one = |s: usize| {
-                if s / 4 == c { lane.simd_eq(f64x4::splat((s % 4) as f64)) } else { f64x4::ZERO }
-            };
+            let one = |s: usize| if s / w == c { V::lane(s % w) } else { V::none() };
             one(skips[0]) | one(skips[1])
         };
-        let load = |v: &[f64], at: usize| f64x4::new([v[at], v[at + 1], v[at + 2], v[at + 3]]);
-        let four = |v: &[f64]| f64x4::new([v[0], v[1], v[2], v[3]]);
-        let full = xs.len() / 4;
-        let (skip0, skip1) = (skips[0] / 4, skips[1] / 4);
+        let full = xs.len() / w;
+        let (skip0, skip1) = (skips[0] / w, skips[1] / w);
         // `chunks_exact` so that the x and y loads carry no bounds checks.
-        for (c, (x, y)) in xs.chunks_exact(4).zip(ys.chunks_exact(4)).enumerate() {
-            let skip = if c == skip0 || c == skip1 { mask(c) } else { f64x4::ZERO };
-            let cols = if GROUPS { lanes.map(|v| load(v, 4 * c)) } else { [f64x4::ZERO; 2] };
-            self.chunk::<BUMP, GROUPS>(acc, four(x), four(y), cols, skip);
+        for (c, (x, y)) in xs.chunks_exact(w).zip(ys.chunks_exact(w)).enumerate() {
+            let skip = if c == skip0 || c == skip1 { mask(c) } else { V::none() };
+            let cols = if GROUPS { lanes.map(|v| V::load(&v[w * c..])) } else { [V::splat(0.0); 2] };
+            self.chunk::<BUMP, GROUPS>(acc, V::load(x), V::load(y), cols, skip);
         }
-        let rest = xs.len() - 4 * full;
+        let rest = xs.len() - w * full;
         if rest > 0 {
-            let pad = |v: &[f64], fill: f64| {
-                let mut a = [fill; 4];
-                a[..rest].copy_from_slice(&v[4 * full..]);
-                f64x4::new(a)
-            };
-            let skip = lane.simd_ge(f64x4::splat(rest as f64)) | mask(full);
-            let (x0, y0) = (self.x0.to_array()[0], self.y0.to_array()[0]);
-            let cols = if GROUPS { lanes.map(|v| pad(v, -1.0)) } else { [f64x4::ZERO; 2] };
-            self.chunk::<BUMP, GROUPS>(acc, pad(xs, x0), pad(ys, y0), cols, skip);
+            let tail = |v: &[f64], fill: f64| V::load_partial(&v[w * full..], fill);
+            let skip = V::from_lane(rest) | mask(full);
+            let (x0, y0) = (self.x0.least(), self.y0.least());
+            let cols = if GROUPS { lanes.map(|v| tail(v, -1.0)) } else { [V::splat(0.0); 2] };
+            self.chunk::<BUMP, GROUPS>(acc, tail(xs, x0), tail(ys, y0), cols, skip);
         }
     }
 }
@@ -410,9 +441,9 @@ impl<P: Profile> Kernel<P> {
 /// Robot i's SIMD sums over its candidates: (fx, fy, nearest, nearest of another group);
 /// `None` when some candidate is closer than 1e-9 m, for the caller to redo with the scalar
 /// path (coincident robots take its antisymmetric rule, and the cubic-log floor applies).
-/// The four lanes are summed as `(l0 + l1) + (l2 + l3)` whatever the target's vector width.
-#[inline]
-fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
+/// The lanes are summed in a fixed order ([`Vector::sum`]).
+#[inline(always)]
+fn simd_row<V: Vector, P: Profile, const BUMP: bool, const GROUPS: bool>(
     p: &PairInputs<'_>,
     i: usize,
     profile: P,
@@ -420,12 +451,12 @@ fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
 ) -> Option<(f64, f64, f64, f64)> {
     let t = p.topology;
     let k = Kernel {
-        class: f64x4::splat(t.class[i]),
-        group: f64x4::splat(t.group[i]),
+        class: V::splat(t.class[i]),
+        group: V::splat(t.group[i]),
         repulsive: t.unlinked == Unlinked::Repulsive,
-        ..Kernel::new(profile, link, p.xs[i], p.ys[i])
+        ..Kernel::<P, V>::new(profile, link, p.xs[i], p.ys[i])
     };
-    let mut acc = Lanes::EMPTY;
+    let mut acc = Lanes::empty();
     let parent = t.parent[i];
     match p.grid {
         None => {
@@ -442,11 +473,11 @@ fn simd_row<P: Profile, const BUMP: bool, const GROUPS: bool>(
             }
         }
     }
-    let nearest = lane_min(acc.near);
+    let nearest = acc.near2.least().sqrt();
     if nearest < FLOOR {
         return None;
     }
-    Some((lane_sum(acc.fx), lane_sum(acc.fy), nearest, lane_min(acc.other)))
+    Some((acc.fx.sum(), acc.fy.sum(), nearest, acc.other2.least().sqrt()))
 }
 
 /// Rows with a neighbour closer than this (m) are left to the scalar path.
@@ -464,21 +495,23 @@ pub(super) trait ForProfile {
 /// between vehicles (validation refuses it there).
 #[inline]
 pub(super) fn with_profile<F: ForProfile>(link: &LinkParams, f: F) -> Option<F::Output> {
-    let (xi, d0) = (f64x4::splat(link.xi), f64x4::splat(link.d0));
-    let d03 = f64x4::splat(link.d0 * link.d0 * link.d0);
+    let (xi, d0) = (link.xi, link.d0);
+    let cubic = CubicLog { xi, d03: d0 * d0 * d0 };
+    let quadratic = Quadratic { xi, xi_d0: xi * d0 };
+    let conic = Conic { xi, beyond: squared_at_most(d0), inside: squared_at_least(d0) };
     Some(match (link.kind, link.bump.is_some()) {
-        (PotentialKind::CubicLog, false) => f.run::<_, false>(CubicLog { xi, d03 }),
-        (PotentialKind::CubicLog, true) => f.run::<_, true>(CubicLog { xi, d03 }),
-        (PotentialKind::Quadratic, false) => f.run::<_, false>(Quadratic { xi, d0 }),
-        (PotentialKind::Quadratic, true) => f.run::<_, true>(Quadratic { xi, d0 }),
-        (PotentialKind::Conic, false) => f.run::<_, false>(Conic { xi, d0 }),
-        (PotentialKind::Conic, true) => f.run::<_, true>(Conic { xi, d0 }),
+        (PotentialKind::CubicLog, false) => f.run::<_, false>(cubic),
+        (PotentialKind::CubicLog, true) => f.run::<_, true>(cubic),
+        (PotentialKind::Quadratic, false) => f.run::<_, false>(quadratic),
+        (PotentialKind::Quadratic, true) => f.run::<_, true>(quadratic),
+        (PotentialKind::Conic, false) => f.run::<_, false>(conic),
+        (PotentialKind::Conic, true) => f.run::<_, true>(conic),
         (PotentialKind::Navigation, _) => return None,
     })
 }
 
-/// Robot i's row, as a [`ForProfile`]: [`simd_row`] with the topology's lanes read only
-/// when the team is not flat.
+/// Robot i's row, as a [`ForProfile`].
+#[derive(Clone, Copy)]
 struct Row<'a, 'p> {
     p: &'a PairInputs<'p>,
     i: usize,
@@ -489,10 +522,26 @@ impl ForProfile for Row<'_, '_> {
     type Output = Option<(f64, f64, f64, f64)>;
     #[inline(always)]
     fn run<P: Profile, const BUMP: bool>(self, profile: P) -> Self::Output {
-        if self.p.topology.is_flat() {
-            simd_row::<P, BUMP, false>(self.p, self.i, profile, self.link)
+        with_vector(self.p.kernel, ProfiledRow::<P, BUMP> { row: self, profile })
+    }
+}
+
+/// Robot i's row with its profile, as a [`ForVector`]: [`simd_row`] on the machine's
+/// vectors, with the topology's lanes read only when the team is not flat.
+struct ProfiledRow<'a, 'p, P, const BUMP: bool> {
+    row: Row<'a, 'p>,
+    profile: P,
+}
+
+impl<P: Profile, const BUMP: bool> ForVector for ProfiledRow<'_, '_, P, BUMP> {
+    type Output = Option<(f64, f64, f64, f64)>;
+    #[inline(always)]
+    fn run<V: Vector>(self) -> Self::Output {
+        let Row { p, i, link } = self.row;
+        if p.topology.is_flat() {
+            simd_row::<V, P, BUMP, false>(p, i, self.profile, link)
         } else {
-            simd_row::<P, BUMP, true>(self.p, self.i, profile, self.link)
+            simd_row::<V, P, BUMP, true>(p, i, self.profile, link)
         }
     }
 }
@@ -547,6 +596,20 @@ mod tests {
     use crate::potential::{Bump, PotentialKind};
     use crate::scenario::Scenario;
     use rand::{RngExt, SeedableRng};
+
+    /// Both kernels: what the machine has, and the portable one.
+    const KERNELS: [PairKernel; 2] = [PairKernel::Auto, PairKernel::Portable];
+
+    /// The pass over every pair of `xs`, `ys` linked by `t`, on `kernel`'s vectors.
+    fn all_pairs<'a>(
+        xs: &'a [f64],
+        ys: &'a [f64],
+        t: &'a Topology,
+        leader_is_body: bool,
+        kernel: PairKernel,
+    ) -> PairInputs<'a> {
+        PairInputs { xs, ys, topology: t, leader_is_body, grid: None, mutual: None, kernel }
+    }
 
     fn flat(n: usize, link: LinkParams) -> Topology {
         Topology::flat(n, link, link)
@@ -606,9 +669,10 @@ mod tests {
                 } else {
                     flat(n, link)
                 };
-                for fast in [false, true] {
-                    let p =
-                        PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None, mutual: None };
+                for (fast, kernel) in
+                    [(false, PairKernel::Portable), (true, PairKernel::Portable), (true, PairKernel::Auto)]
+                {
+                    let p = all_pairs(&xs, &ys, &t, false, kernel);
                     let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
                     for i in 1..n {
                         let s = if fast {
@@ -625,7 +689,7 @@ mod tests {
                     assert!(scale > 1.0, "{kind:?}: forces vanished");
                     assert!(
                         sx.abs() <= 1e-12 * scale && sy.abs() <= 1e-12 * scale,
-                        "{kind:?} pairs={pairs} fast={fast}: net ({sx}, {sy}) of {scale}"
+                        "{kind:?} pairs={pairs} fast={fast} {kernel:?}: net ({sx}, {sy}) of {scale}"
                     );
                 }
             }
@@ -667,7 +731,8 @@ mod tests {
         let mut grid = NeighbourGrid::default();
         for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
             for bump in [None, Some(Bump { a: 9.0, b: 12.0 })] {
-                for n in [2, 3, 4, 5, 6, 9, 10, 11, 12, 13, 40, 67, 150] {
+                let sizes = [2, 3, 4, 5, 6, 9, 10, 11, 12, 13, 17, 40, 67, 150];
+                for (n, kernel) in sizes.into_iter().flat_map(|n| KERNELS.map(|k| (n, k))) {
                     for (shape, leader_is_body) in [(0, false), (0, true), (1, true), (2, false), (3, true)] {
                         let (xs, ys) = random_team(&mut rng, n, if n > 100 { 60.0 } else { 15.0 });
                         let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
@@ -677,8 +742,7 @@ mod tests {
                             2 => topology(&mut rng, n, link, false, "none"),
                             _ => topology(&mut rng, n, link, true, "repulsive"),
                         };
-                        let all =
-                            PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body, grid: None, mutual: None };
+                        let all = all_pairs(&xs, &ys, &t, leader_is_body, kernel);
                         assert!(grid.rebuild(&xs, &ys, &t.lanes(), t.vehicle_reach()) || n < 2);
                         let gridded = PairInputs { grid: (n >= 2).then_some(&grid), ..all };
                         for i in 1..n {
@@ -691,7 +755,7 @@ mod tests {
                             let close = (1..n).any(|j| j != i && j != t.parent[i] && r(xs[j], ys[j]) < 1e-9);
                             rows[usize::from(close)] += 1;
                             let tol = 1e-12 * scale(&xs, &ys, i, &t, target, &leader);
-                            let what = format!("{kind:?} {bump:?} n={n} shape={shape} i={i}");
+                            let what = format!("{kind:?} {bump:?} {kernel:?} n={n} shape={shape} i={i}");
                             for (name, inputs) in [("all pairs", &all), ("grid", &gridded)] {
                                 let fast = interaction_force_fast(inputs, i, target, &leader);
                                 let slow = interaction_force(inputs, i, target, &leader, |_| Link::Kept);
@@ -737,12 +801,14 @@ mod tests {
         let zero = LinkParams { xi: 0.0, ..link };
         for (gap, repels) in [(1.0, true), (6.0, false)] {
             let (xs, ys) = (vec![-50.0, 0.0, gap], vec![0.0; 3]);
-            for unlinked in [Unlinked::Repulsive, Unlinked::None] {
+            for (unlinked, kernel) in
+                [Unlinked::Repulsive, Unlinked::None].into_iter().flat_map(|u| KERNELS.map(|k| (u, k)))
+            {
                 // Robot 1 a green, robot 2 a blue group's leader: different formations.
                 let name = if unlinked == Unlinked::Repulsive { "repulsive" } else { "none" };
                 let t = with_colours(&[None, None, Some(0)], link, &[], name);
                 assert!(!t.linked(1, 2));
-                let p = PairInputs { xs: &xs, ys: &ys, topology: &t, leader_is_body: false, grid: None, mutual: None };
+                let p = all_pairs(&xs, &ys, &t, false, kernel);
                 let f = interaction_force_fast(&p, 1, [xs[0], ys[0]], &zero).force;
                 let g = interaction_force(&p, 1, [xs[0], ys[0]], &zero, |_| Link::Kept).force;
                 if repels && unlinked == Unlinked::Repulsive {

@@ -105,7 +105,13 @@ impl Simulation {
         let t = &*self.topology;
         let mutual = track.mode == TrackingMode::Off
             && t.is_flat()
-            && self.mutual.run(&self.pair_x, &self.pair_y, use_grid.then_some(&self.neighbours), &t.levels[0].vehicle);
+            && self.mutual.run(
+                &self.pair_x,
+                &self.pair_y,
+                use_grid.then_some(&self.neighbours),
+                &t.levels[0].vehicle,
+                self.scenario.sim.kernel,
+            );
         {
             let hv = &self.hp_velocity;
             let xs: &[f64] = &self.pair_x;
@@ -118,6 +124,7 @@ impl Simulation {
                 leader_is_body: self.leader_is_body,
                 grid: use_grid.then_some(&self.neighbours),
                 mutual: mutual.then_some(&self.mutual),
+                kernel: self.scenario.sim.kernel,
             };
             let (repulsion, bodies, heading) = (&self.repulsion, &self.bodies, &self.state.heading);
             let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);
