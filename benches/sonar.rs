@@ -172,39 +172,32 @@ fn count_cells(grid: &OccupancyGrid, rays: &[([f64; 2], [f64; 2])]) -> (u64, usi
     (cells, hits)
 }
 
-/// The core clock (GHz) from chains of dependent f64 additions (3 cycles each on Zen 1) and
-/// multiplications (4 cycles), which the compiler may not reassociate: the best of 400
-/// runs of 0.2 ms, so that a run the other processes did not preempt is among them.
-fn clock_ghz() -> (f64, f64) {
+/// The core clock (GHz) from a chain of dependent integer xor-and-rotate steps (one cycle
+/// each for `xor` and `rol` on every x86-64 core; f64 add latency differs: 3 cycles on
+/// Zen 1, 2 on Golden Cove), which the compiler cannot fold into a closed form: the best of
+/// 400 runs of 0.1 ms, so that a run the other processes did not preempt is among them.
+fn clock_ghz() -> f64 {
     let n = black_box(200_000u64);
-    let (mut add, mut mul) = (f64::INFINITY, f64::INFINITY);
+    let mut best = f64::INFINITY;
     for _ in 0..400 {
-        let (k, mut x) = (black_box(1e-9f64), black_box(1.0f64));
+        let (k, mut x) = (black_box(0x9e37_79b9_7f4a_7c15u64), black_box(1u64));
         let t = Instant::now();
         for _ in 0..n {
-            x += k;
+            x = (x ^ k).rotate_left(7);
         }
         black_box(x);
-        add = add.min(t.elapsed().as_secs_f64());
-        let (k, mut x) = (black_box(1.000_000_001f64), black_box(1.0f64));
-        let t = Instant::now();
-        for _ in 0..n {
-            x *= k;
-        }
-        black_box(x);
-        mul = mul.min(t.elapsed().as_secs_f64());
+        best = best.min(t.elapsed().as_secs_f64());
     }
-    (3.0 * n as f64 / add / 1e9, 4.0 * n as f64 / mul / 1e9)
+    2.0 * n as f64 / best / 1e9
 }
 
 fn sonar(c: &mut Criterion) {
     let world = world();
     let grid = &world.grid;
     let occ = grid.occupied_count() as f64 / (SIDE * SIDE) as f64;
-    let (ghz_add, ghz_mul) = clock_ghz();
+    let ghz = clock_ghz();
     eprintln!(
-        "sonar: 600 x 600 cells of {H} m, {:.1} % occupied; core clock ≈ {ghz_add:.3} GHz (addsd chain), \
-         {ghz_mul:.3} GHz (mulsd chain)",
+        "sonar: 600 x 600 cells of {H} m, {:.1} % occupied; core clock ≈ {ghz:.3} GHz (xor-rotate chain)",
         occ * 100.0
     );
     let ring = SonarParams::new(&BEARINGS, RANGE, 0.0);
@@ -220,13 +213,13 @@ fn sonar(c: &mut Criterion) {
         let rays = rays(&ps, None);
         for (what, rs) in [("world-fixed", &rays), ("turned", &self::rays(&ps, Some(&headings)))] {
             let (cells, hits) = count_cells(grid, rs);
-            let per_cell = |secs: f64| secs * ghz_add * 1e9 / cells as f64;
+            let per_cell = |secs: f64| secs * ghz * 1e9 / cells as f64;
             let fast = best_batch(rs, |o, d| cast_dda(grid, o, d, RANGE));
             let before =
                 best_batch(rs, |o, d| traverse(H, grid.origin(), o, d, RANGE, |cx, cy| grid.is_occupied(cx, cy)));
             eprintln!(
                 "sonar/{n} {what}: {} rays, {hits} hits ({:.1} %), {cells} cells, {:.2} cells a ray; best of 50: \
-                 cast_dda {:.1} ns a ray, {:.2} cycles a cell at {ghz_add:.2} GHz; reference {:.1} ns, {:.2} cycles",
+                 cast_dda {:.1} ns a ray, {:.2} cycles a cell at {ghz:.2} GHz; reference {:.1} ns, {:.2} cycles",
                 rs.len(),
                 100.0 * hits as f64 / rs.len() as f64,
                 cells as f64 / rs.len() as f64,

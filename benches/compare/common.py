@@ -99,9 +99,11 @@ def scenario_toml(
     map_path: str,
     resolution: float = 0.1,
     sonar: bool = False,
+    kernel: str = "auto",
 ) -> str:
     """The engine scenario for this state: holonomic robots, a robot leader that stays put
-    (empty path), random forces off, sonar off (`bearings_deg = []`) unless `sonar`."""
+    (empty path), random forces off, sonar off (`bearings_deg = []`) unless `sonar`, the pair
+    kernel `kernel` (`sim.kernel`)."""
     fl = ", ".join(f"[{x!r}, {y!r}]" for x, y in followers.tolist())
     v, l = params.vehicle, params.leader
     sonar_line = "" if sonar else "[sonar]\nbearings_deg = []\n"
@@ -115,6 +117,7 @@ def scenario_toml(
         f"{sonar_line}"
         f"[random]\nmin = 0.0\nmax = 0.0\n"
         f"[sim]\ndt = {params.dt!r}\nkappa = {params.kappa!r}\nf_max = {params.f_max!r}\nv_max = {params.v_max!r}\n"
+        f"kernel = {json.dumps(kernel)}\n"
     )
 
 

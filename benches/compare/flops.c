@@ -9,7 +9,9 @@
  *                    chains (throughput, not latency), when AVX is available;
  *   sqrt_pd128, div_pd128  the same for 128-bit sqrtpd / divpd (SSE2, the x86-64
  *                    baseline that rustc targets by default);
- *   sqrt_sd, div_sd  the same for scalar sqrtsd / divsd.
+ *   sqrt_sd, div_sd  the same for scalar sqrtsd / divsd;
+ *   fma_pd512        cycles per 512-bit vfmadd (throughput: 0.5 with two FMA ports), when
+ *                    AVX-512F is available: the unit of the AVX-512 pair kernel's floor.
  * Each figure is the best of 51 short runs, so a busy neighbour can only make it look slower,
  * never faster.
  */
@@ -158,6 +160,43 @@ VECTOR_BENCH(vector_sqrt, VSQRT_OP)
 VECTOR_BENCH(vector_div, VDIV_OP)
 #endif
 
+#ifdef __AVX512F__
+/* Seconds per 512-bit FMA, throughput: 12 independent chains s_k = s_k * a + b in
+ * registers, so neither latency nor loads limit. The AVX-512 pair kernel is FMA-class
+ * instructions (mul, add, fma, min, compare, vrsqrt14pd) all on the same two ports. */
+static double zmm_fma(long iters) {
+    double best = 1e30;
+    for (int r = 0; r < REPS; r++) {
+        volatile double av = 0.999999, bv = 1e-7, one = 1.0;
+        __m512d a = _mm512_set1_pd(av), b = _mm512_set1_pd(bv);
+        /* Distinct starts, so that the compiler cannot merge the chains. */
+#define START(k) _mm512_set1_pd(one + (k) * 1e-3)
+        __m512d s0 = START(0), s1 = START(1), s2 = START(2), s3 = START(3), s4 = START(4);
+        __m512d s5 = START(5), s6 = START(6), s7 = START(7), s8 = START(8), s9 = START(9);
+        __m512d s10 = START(10), s11 = START(11);
+        double t0 = now();
+        for (long i = 0; i < iters; i++) {
+            s0 = _mm512_fmadd_pd(s0, a, b); s1 = _mm512_fmadd_pd(s1, a, b);
+            s2 = _mm512_fmadd_pd(s2, a, b); s3 = _mm512_fmadd_pd(s3, a, b);
+            s4 = _mm512_fmadd_pd(s4, a, b); s5 = _mm512_fmadd_pd(s5, a, b);
+            s6 = _mm512_fmadd_pd(s6, a, b); s7 = _mm512_fmadd_pd(s7, a, b);
+            s8 = _mm512_fmadd_pd(s8, a, b); s9 = _mm512_fmadd_pd(s9, a, b);
+            s10 = _mm512_fmadd_pd(s10, a, b); s11 = _mm512_fmadd_pd(s11, a, b);
+        }
+        double t = (now() - t0) / (iters * 12.0);
+        __m512d s = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(s0, s1), _mm512_add_pd(s2, s3)),
+                                  _mm512_add_pd(_mm512_add_pd(s4, s5), _mm512_add_pd(s6, s7)));
+        s = _mm512_add_pd(s, _mm512_add_pd(_mm512_add_pd(s8, s9), _mm512_add_pd(s10, s11)));
+        double out[8];
+        _mm512_storeu_pd(out, s);
+        volatile double sink = out[0];
+        (void)sink;
+        if (t < best) best = t;
+    }
+    return best;
+}
+#endif
+
 int main(void) {
     /* Calibrate the add chain to about 2 ms: short runs are the likelier to go unpreempted. */
     long iters = 1000;
@@ -178,6 +217,9 @@ int main(void) {
 #ifdef __AVX__
     printf("sqrt_pd %.3f\n", vector_sqrt(sweeps) / cycle);
     printf("div_pd %.3f\n", vector_div(sweeps) / cycle);
+#endif
+#ifdef __AVX512F__
+    printf("fma_pd512 %.3f\n", zmm_fma(sweeps * 100) / cycle);
 #endif
     return 0;
 }

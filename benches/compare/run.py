@@ -18,6 +18,13 @@
 Sonar: left out of the NumPy and Numba steps, and off in the engine (`bearings_deg = []`)
 for the compared column; the column `engine+sonar` times the engine with its default
 8-bearing ring on the same empty map, so the cost of sensing is visible beside it.
+`engine` runs the kernel the core picks for this CPU (`sim.kernel = "auto"`: on AVX-512,
+8 lanes without sqrt or division); `engine-portable` the 4-lane sqrt/div one.
+
+Floors: `floor` is N² pairs at one sqrt and one division each (the portable kernel's
+bound), `floor½` half of it (each pair once); `floor½-fma` the AVX-512 kernel's, each
+pair once at KERNEL_UOPS / 8 instructions of the FMA class a pair (counted in its inner
+loop), each at flops.c's `fma_pd512` cycles.
 
 `import formation` must be a release build (`pip install --no-build-isolation .` builds
 one; `maturin develop` without `--release` does not): the script refuses a module that
@@ -132,8 +139,8 @@ def flops(workdir: str) -> dict:
 # Building the same state everywhere
 
 
-def engine(params: common.Params, leader, followers, map_path: str, sonar: bool = False):
-    text = common.scenario_toml(params, leader, followers, map_path, sonar=sonar)
+def engine(params: common.Params, leader, followers, map_path: str, sonar: bool = False, kernel: str = "auto"):
+    text = common.scenario_toml(params, leader, followers, map_path, sonar=sonar, kernel=kernel)
     sim = formation.Simulation.from_toml(text, base_dir=os.path.dirname(map_path))
     assert sim.n_followers == len(followers) and sim.leader_is_body
     return sim
@@ -252,7 +259,21 @@ def floor_seconds(n: int, fl: dict, cores: int, kind: str = "pd") -> float:
     return n * n * cycles / (cores * fl["ghz"] * 1e9)
 
 
-def plot(results: dict, sizes, floors, path: str) -> str:
+# Instructions on the two FMA ports in one iteration (8 pairs) of the AVX-512 cubic-log
+# pair-by-pair loop (objdump of sim::simd::avx512::run): 2 sub, 2 mul + 1 add (r²),
+# vrsqrt14pd, 7 for the series, 3 for the weight, compare + mask + masked mul, 2 fma (the
+# row's sums), 2 fnmadd (the partners'), 2 min, one register copy.
+KERNEL_UOPS = 26
+
+
+def fma_floor_seconds(n: int, fl: dict, cores: int) -> float:
+    """N²/2 pairs · KERNEL_UOPS/8 · fma_pd512 cycles / (cores · clock); nan without AVX-512."""
+    if "fma_pd512" not in fl:
+        return float("nan")
+    return n * n / 2 * KERNEL_UOPS / 8 * fl["fma_pd512"] / (cores * fl["ghz"] * 1e9)
+
+
+def plot(results: dict, sizes, floors, fma_floors, path: str) -> str:
     try:
         import matplotlib
 
@@ -267,6 +288,9 @@ def plot(results: dict, sizes, floors, path: str) -> str:
         ax.loglog(ns, [row[n]["ms"] for n in ns], "o-", label=name)
     ax.loglog(list(sizes), [floors[n] * 1e3 for n in sizes], "k--", label="floor (1 sqrt + 1 div a pair, AVX2)")
     ax.loglog(list(sizes), [floors[n] * 0.5e3 for n in sizes], "k:", label="floor½ (each pair once: Newton III)")
+    fma = [fma_floors.get(n, float("nan")) * 1e3 for n in sizes]
+    if not any(math.isnan(v) for v in fma):
+        ax.loglog(list(sizes), fma, "k-.", label="floor½-fma (AVX-512 kernel's instructions)")
     ax.set_xlabel("followers N")
     ax.set_ylabel("ms per step")
     ax.set_xticks(list(sizes), [str(n) for n in sizes])
@@ -314,22 +338,25 @@ def main() -> None:
             f"\nfloor microbenchmark: clock {fl['ghz']:.2f} GHz; cycles per f64: "
             f"sqrt {fl['sqrt_pd']:.2f} / div {fl['div_pd']:.2f} (AVX2 vsqrtpd/vdivpd, per lane), "
             f"sqrt {fl['sqrt_sd']:.2f} / div {fl['div_sd']:.2f} (scalar)"
+            + (f"; 512-bit FMA {fl['fma_pd512']:.3f} (throughput)" if "fma_pd512" in fl else "")
         )
         params = common.Params()
-        names = ["engine", "engine+sonar", "numpy"]
+        names = ["engine", "engine-portable", "engine+sonar", "numpy"]
         if numba_step is not None:
             names += [f"numba-{v}" for v in numba_step.NumbaStep.VARIANTS]
         names = [n for n in names if n not in args.skip]
         results: dict = {name: {} for name in names}
-        floors = {}
+        floors, fma_floors = {}, {}
         for n in args.sizes:
             leader, followers, side = common.bench_team(n)
             map_path = write_map(work, side)
             floors[n] = floor_seconds(n, fl, cores)
+            fma_floors[n] = fma_floor_seconds(n, fl, cores)
             k = steps_per_rep(n)
             for name in names:
                 if name.startswith("engine"):
-                    sim = engine(params, leader, followers, map_path, sonar=name == "engine+sonar")
+                    kernel = "portable" if name == "engine-portable" else "auto"
+                    sim = engine(params, leader, followers, map_path, sonar=name == "engine+sonar", kernel=kernel)
                     med, reps, all_ = time_engine(sim, k, args.reps, args.target)
                     del sim
                 else:
@@ -348,7 +375,7 @@ def main() -> None:
     cols = [c for c in names if c != "engine"]
     head = f"{'N':>6} | {'engine':>9} | " + " | ".join(f"{c:>12}" for c in cols)
     head += " | " + " | ".join(f"{'eng/' + c:>14}" for c in cols if c != "engine+sonar")
-    head += f" | {'floor':>8} | {'eng/floor':>9} | {'eng/floor½':>10}"
+    head += f" | {'floor':>8} | {'floor½-fma':>10} | {'floor½/port':>11} | {'fma/eng':>8}"
     print("\nms per step (median); ratios are engine time / other time (< 1: the engine is faster)")
     print(head)
     print("-" * len(head))
@@ -356,7 +383,9 @@ def main() -> None:
         e = results["engine"][n]["ms"] if "engine" in results else float("nan")
         row = f"{n:>6} | {e:>9.2f} | " + " | ".join(f"{results[c][n]['ms']:>12.2f}" for c in cols)
         row += " | " + " | ".join(f"{e / results[c][n]['ms']:>14.2f}" for c in cols if c != "engine+sonar")
-        row += f" | {floors[n] * 1e3:>8.2f} | {floors[n] * 1e3 / e:>9.1%} | {floors[n] * 0.5e3 / e:>10.1%}"
+        p = results["engine-portable"][n]["ms"] if "engine-portable" in results else float("nan")
+        row += f" | {floors[n] * 1e3:>8.2f} | {fma_floors[n] * 1e3:>10.2f} | {floors[n] * 0.5e3 / p:>11.1%}"
+        row += f" | {fma_floors[n] * 1e3 / e:>8.1%}"
         print(row)
     print("\ncycles per pair and core used (t · cores · GHz / N²; NumPy uses one core, the rest all):")
     print(f"{'N':>6} | " + " | ".join(f"{c:>12}" for c in names) + f" | {'floor':>8}")
@@ -366,14 +395,17 @@ def main() -> None:
     print(
         f"\nfloor = N² · (sqrt + div) / (cores · GHz) = N² · ({fl['sqrt_pd']:.2f} + {fl['div_pd']:.2f}) cycles "
         f"/ ({cores} · {fl['ghz']:.2f} GHz) = N² · {(fl['sqrt_pd'] + fl['div_pd']) / (cores * fl['ghz']):.3f} ns; "
-        f"eng/floor is the engine's achieved fraction of it; floor½ is a symmetric pass's (Newton's third "
-        f"law: N²/2 pairs, one sqrt and one division each), which the engine runs for a flat team"
+        f"floor½ is a symmetric pass's (Newton's third law: N²/2 pairs, one sqrt and one division each), "
+        f"which the engine runs for a flat team, and floor½/port the portable kernel's achieved fraction of it; "
+        f"floor½-fma = N²/2 · {KERNEL_UOPS}/8 instructions · fma_pd512 cycles / (cores · GHz), the AVX-512 "
+        f"kernel's bound, and fma/eng the engine's achieved fraction of that"
     )
     print(f"load average: {load0[0]:.2f} before, {load1[0]:.2f} after")
-    print(plot(results, args.sizes, floors, args.png))
+    print(plot(results, args.sizes, floors, fma_floors, args.png))
     with open(args.out, "w") as f:
         json.dump(
-            {"machine": info, "flops": fl, "floor_ms": {n: floors[n] * 1e3 for n in floors}, "results": results,
+            {"machine": info, "flops": fl, "floor_ms": {n: floors[n] * 1e3 for n in floors},
+             "floor_half_fma_ms": {n: fma_floors[n] * 1e3 for n in fma_floors}, "results": results,
              "load_before": load0, "load_after": load1, "reps": args.reps, "check": lines},
             f, indent=1, default=str,
         )
