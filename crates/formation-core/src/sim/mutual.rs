@@ -19,7 +19,7 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 use super::neighbours::NeighbourGrid;
-use super::pairs::{FLOOR, ForProfile, Kernel, Lanes, Profile, with_profile};
+use super::pairs::{FLOOR, ForProfile, Kernel, Lanes, Profile, SquaredBounds, with_profile};
 use super::simd::{ForVector, Vector, with_vector};
 use crate::potential::LinkParams;
 use crate::scenario::PairKernel;
@@ -135,8 +135,9 @@ impl MutualPass {
             self.ends[b] = reach.max(self.starts[b + 1]);
         }
         let (starts, ends) = (&self.starts, &self.ends);
-        let pass = Pass { xs, ys, link, partners, kernel, starts, ends, blocks: &mut self.blocks };
-        if with_profile(link, pass).is_none() {
+        let bounds = SquaredBounds::new(link);
+        let pass = Pass { xs, ys, link, bounds, partners, kernel, starts, ends, blocks: &mut self.blocks };
+        if with_profile(link, &bounds, pass).is_none() {
             return false;
         }
         self.gridded = grid.is_some();
@@ -206,6 +207,7 @@ struct Pass<'a> {
     xs: &'a [f64],
     ys: &'a [f64],
     link: &'a LinkParams,
+    bounds: SquaredBounds,
     partners: Partners<'a>,
     kernel: PairKernel,
     starts: &'a [usize],
@@ -216,12 +218,12 @@ struct Pass<'a> {
 impl ForProfile for Pass<'_> {
     type Output = ();
     fn run<P: Profile, const BUMP: bool>(self, profile: P) {
-        let Self { xs, ys, link, partners, kernel, starts, ends, blocks } = self;
+        let Self { xs, ys, link, bounds, partners, kernel, starts, ends, blocks } = self;
         blocks.par_iter_mut().enumerate().for_each(|(b, sums)| {
             sums.reset(ends[b] - starts[b]);
             // Inside the task: a rayon closure is compiled as a function of its own.
             let rows = starts[b]..starts[b + 1];
-            with_vector(kernel, Block::<P, BUMP> { xs, ys, link, partners, rows, sums, profile });
+            with_vector(kernel, Block::<P, BUMP> { xs, ys, link, bounds, partners, rows, sums, profile });
         });
     }
 }
@@ -231,6 +233,7 @@ struct Block<'a, P, const BUMP: bool> {
     xs: &'a [f64],
     ys: &'a [f64],
     link: &'a LinkParams,
+    bounds: SquaredBounds,
     partners: Partners<'a>,
     rows: Range<usize>,
     sums: &'a mut Sums,
@@ -241,9 +244,9 @@ impl<P: Profile, const BUMP: bool> ForVector for Block<'_, P, BUMP> {
     type Output = ();
     #[inline(always)]
     fn run<V: Vector>(self) {
-        let Self { xs, ys, link, partners, rows, sums, profile } = self;
+        let Self { xs, ys, link, bounds, partners, rows, sums, profile } = self;
         let (n, base) = (xs.len(), rows.start);
-        let kernel = Kernel::<P, V>::new(profile, link, 0.0, 0.0);
+        let kernel = Kernel::<P, V>::new(profile, link, &bounds, 0.0, 0.0);
         for k in rows {
             // A function, not a closure: a closure would not be compiled with the wider vectors.
             row::<P, V, BUMP>(&kernel, k, partners.of(k, n), [xs, ys], sums, base);

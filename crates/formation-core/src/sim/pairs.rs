@@ -45,6 +45,8 @@ pub(crate) struct PairInputs<'a> {
     pub mutual: Option<&'a MutualPass>,
     /// The vectors the SIMD kernel runs on.
     pub kernel: PairKernel,
+    /// Level 1's vehicle link as bounds on r², the only link the SIMD rows take.
+    pub bounds: SquaredBounds,
 }
 
 /// The pass's result for one follower.
@@ -296,6 +298,29 @@ fn squared_at_least(d: f64) -> f64 {
     d2
 }
 
+/// A link's distances as exact bounds on r² (cutoff, bump band, d0), computed once a pass:
+/// each takes a few square roots.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SquaredBounds {
+    /// `r > cutoff` exactly when `r² > cut2`.
+    cut2: f64,
+    /// The bump's band `a < r ≤ b` as `band2[0] < r² ≤ band2[1]` (infinite without a bump).
+    band2: [f64; 2],
+    /// `r > d0` exactly when `r² > d0_2[0]`, `r < d0` when `r² < d0_2[1]`.
+    d0_2: [f64; 2],
+}
+
+impl SquaredBounds {
+    pub(crate) fn new(link: &LinkParams) -> Self {
+        let band = link.bump.map_or([f64::INFINITY; 2], |b| [b.a, b.b]);
+        Self {
+            cut2: squared_at_most(link.cutoff()),
+            band2: band.map(squared_at_most),
+            d0_2: [squared_at_most(link.d0), squared_at_least(link.d0)],
+        }
+    }
+}
+
 /// The constants of one robot's SIMD row.
 #[derive(Clone, Copy)]
 pub(super) struct Kernel<P, V> {
@@ -331,15 +356,15 @@ impl<V: Vector> Lanes<V> {
 }
 
 impl<P: Profile, V: Vector> Kernel<P, V> {
-    /// Robot i's row constants, at `(x0, y0)`, for the link `link` of `profile`.
+    /// Robot i's row constants, at `(x0, y0)`, for the link `link` of `profile` (`bounds`
+    /// its [`SquaredBounds`]).
     #[inline(always)]
-    pub(super) fn new(profile: P, link: &LinkParams, x0: f64, y0: f64) -> Self {
-        let bump = link.bump.unwrap_or(Bump { a: f64::INFINITY, b: f64::INFINITY });
+    pub(super) fn new(profile: P, link: &LinkParams, bounds: &SquaredBounds, x0: f64, y0: f64) -> Self {
         Self {
             profile,
-            bump,
-            band2: [squared_at_most(bump.a), squared_at_most(bump.b)],
-            cut2: V::splat(squared_at_most(link.cutoff())),
+            bump: link.bump.unwrap_or(Bump { a: f64::INFINITY, b: f64::INFINITY }),
+            band2: bounds.band2,
+            cut2: V::splat(bounds.cut2),
             x0: V::splat(x0),
             y0: V::splat(y0),
             class: V::splat(0.0),
@@ -454,7 +479,7 @@ fn simd_row<V: Vector, P: Profile, const BUMP: bool, const GROUPS: bool>(
         class: V::splat(t.class[i]),
         group: V::splat(t.group[i]),
         repulsive: t.unlinked == Unlinked::Repulsive,
-        ..Kernel::<P, V>::new(profile, link, p.xs[i], p.ys[i])
+        ..Kernel::<P, V>::new(profile, link, &p.bounds, p.xs[i], p.ys[i])
     };
     let mut acc = Lanes::empty();
     let parent = t.parent[i];
@@ -490,15 +515,16 @@ pub(super) trait ForProfile {
     fn run<P: Profile, const BUMP: bool>(self, profile: P) -> Self::Output;
 }
 
-/// Runs `f` with the profile of `link`: one `match`, six monomorphised copies of `f`, none
-/// with a dispatch inside. `None` for a leader-link kind (navigation), which has no profile
-/// between vehicles (validation refuses it there).
+/// Runs `f` with the profile of `link` (`bounds` its [`SquaredBounds`]): one `match`, six
+/// monomorphised copies of `f`, none with a dispatch inside. `None` for a leader-link kind
+/// (navigation), which has no profile between vehicles (validation refuses it there).
 #[inline]
-pub(super) fn with_profile<F: ForProfile>(link: &LinkParams, f: F) -> Option<F::Output> {
+pub(super) fn with_profile<F: ForProfile>(link: &LinkParams, bounds: &SquaredBounds, f: F) -> Option<F::Output> {
     let (xi, d0) = (link.xi, link.d0);
     let cubic = CubicLog { xi, d03: d0 * d0 * d0 };
     let quadratic = Quadratic { xi, xi_d0: xi * d0 };
-    let conic = Conic { xi, beyond: squared_at_most(d0), inside: squared_at_least(d0) };
+    let [beyond, inside] = bounds.d0_2;
+    let conic = Conic { xi, beyond, inside };
     Some(match (link.kind, link.bump.is_some()) {
         (PotentialKind::CubicLog, false) => f.run::<_, false>(cubic),
         (PotentialKind::CubicLog, true) => f.run::<_, true>(cubic),
@@ -566,7 +592,7 @@ pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64;
     let v = t.links_of(i).vehicle;
     let sums = match p.mutual {
         Some(m) => m.row(i, p.grid),
-        None => with_profile(&v, Row { p, i, link: &v }).flatten(),
+        None => with_profile(&v, &p.bounds, Row { p, i, link: &v }).flatten(),
     };
     // A neighbour closer than 1e-9 m (or no fast path): the scalar path, whole.
     let Some((fx, fy, nearest, other)) = sums else {
@@ -608,7 +634,8 @@ mod tests {
         leader_is_body: bool,
         kernel: PairKernel,
     ) -> PairInputs<'a> {
-        PairInputs { xs, ys, topology: t, leader_is_body, grid: None, mutual: None, kernel }
+        let bounds = SquaredBounds::new(&t.levels[0].vehicle);
+        PairInputs { xs, ys, topology: t, leader_is_body, grid: None, mutual: None, kernel, bounds }
     }
 
     fn flat(n: usize, link: LinkParams) -> Topology {

@@ -6,7 +6,7 @@ use rand::RngExt;
 use rayon::prelude::*;
 
 use super::Simulation;
-use super::pairs::{PairInputs, PairSum, interaction_force, interaction_force_fast};
+use super::pairs::{PairInputs, PairSum, SquaredBounds, interaction_force, interaction_force_fast};
 use crate::metrics::CONTACT_HYSTERESIS;
 use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
@@ -125,6 +125,7 @@ impl Simulation {
                 grid: use_grid.then_some(&self.neighbours),
                 mutual: mutual.then_some(&self.mutual),
                 kernel: self.scenario.sim.kernel,
+                bounds: SquaredBounds::new(&topology.levels[0].vehicle),
             };
             let (repulsion, bodies, heading) = (&self.repulsion, &self.bodies, &self.state.heading);
             let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);
