@@ -44,9 +44,10 @@ struct Sums {
 impl Sums {
     /// `n` entries of nothing (no force, no neighbour), reusing the buffer.
     ///
-    /// The columns start about 1 KiB apart modulo 4 KiB: at equal offsets a load from one
-    /// column would wait on a store to another that only looks the same to the CPU's
-    /// store-to-load check, which compares the address's low 12 bits.
+    /// The columns start about 1 KiB apart modulo 4 KiB, so that a load from one never
+    /// looks to the CPU's store-to-load check (the address's low 12 bits) like a store to
+    /// another ("4K aliasing"); on the Xeon of `benches/README.md` the spacing measured
+    /// within noise, and it costs nothing.
     fn reset(&mut self, n: usize) {
         self.n = n;
         self.stride = n.next_multiple_of(512) + 136;
