@@ -676,6 +676,33 @@ mod tests {
     }
 
     #[test]
+    fn squared_bounds_decide_as_the_square_root_does() {
+        // For r² within 40 ulps of d², `r² > at_most(d)` is `√r² > d` and `r² < at_least(d)`
+        // is `√r² < d`, for d of every size; and the degenerate d alike.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(21);
+        let mut ds: Vec<f64> = (0..2000).map(|_| 10f64.powf(rng.random_range(-6.0..6.0))).collect();
+        ds.extend([1.0, 2.0, 3.0, 0.1, 1.5, 100.0, 4.0 * 1.5]);
+        for d in ds {
+            let (most, least) = (squared_at_most(d), squared_at_least(d));
+            let mut r2 = (d * d).next_down();
+            for _ in 0..20 {
+                r2 = r2.next_down();
+            }
+            for _ in 0..41 {
+                assert_eq!(r2 > most, r2.sqrt() > d, "d = {d}, r² = {r2}");
+                assert_eq!(r2 < least, r2.sqrt() < d, "d = {d}, r² = {r2}");
+                r2 = r2.next_up();
+            }
+        }
+        for d in [0.0, f64::INFINITY] {
+            for r2 in [0.0, 1e-300, 1.0, 1e300, f64::INFINITY] {
+                assert_eq!(r2 > squared_at_most(d), r2.sqrt() > d, "d = {d}, r² = {r2}");
+                assert_eq!(r2 < squared_at_least(d), r2.sqrt() < d, "d = {d}, r² = {r2}");
+            }
+        }
+    }
+
+    #[test]
     fn internal_forces_sum_to_zero() {
         // Without leader link, damping and obstacles the pair forces cancel (Newton III), for
         // a team linked all-to-all and for a symmetric link graph with repulsive unlinked pairs.
