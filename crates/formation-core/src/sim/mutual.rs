@@ -347,6 +347,20 @@ mod tests {
     /// Both kernels: what the machine has, and the portable one.
     const KERNELS: [PairKernel; 2] = [PairKernel::Auto, PairKernel::Portable];
 
+    /// A pass over `xs`, `ys` (and `grid`) on a pool of `threads` threads.
+    fn pass_on(
+        threads: usize,
+        [xs, ys]: [&[f64]; 2],
+        grid: Option<&NeighbourGrid>,
+        link: &LinkParams,
+        kernel: PairKernel,
+    ) -> MutualPass {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let mut m = MutualPass::default();
+        pool.install(|| assert!(m.run(xs, ys, grid, link, kernel)));
+        m
+    }
+
     /// `n` positions drawn uniformly in ±`spread` on both axes.
     fn scattered(rng: &mut rand_pcg::Pcg64, n: usize, spread: f64) -> (Vec<f64>, Vec<f64>) {
         let mut draw = || (0..n).map(|_| rng.random_range(-spread..spread)).collect::<Vec<f64>>();
@@ -448,9 +462,7 @@ mod tests {
         let (xs, ys) = scattered(&mut rng, n, 30.0);
         let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 40.0, bump: None };
         let sums = |threads: usize, kernel: PairKernel| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
-            let mut m = MutualPass::default();
-            pool.install(|| assert!(m.run(&xs, &ys, None, &link, kernel)));
+            let m = pass_on(threads, [&xs, &ys], None, &link, kernel);
             assert!(m.blocks.len() > 2);
             (1..n).map(|i| m.row(i, None).map(|(fx, fy, near, _)| [fx, fy, near].map(f64::to_bits))).collect::<Vec<_>>()
         };
@@ -482,9 +494,7 @@ mod tests {
                 (xs[3], ys[3]) = (xs[1], ys[1]);
                 assert!(grid.rebuild(&xs, &ys, &[], link.cutoff()));
                 let sums = |threads: usize, kernel: PairKernel| {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
-                    let mut m = MutualPass::default();
-                    pool.install(|| assert!(m.run(&xs, &ys, Some(&grid), &link, kernel)));
+                    let m = pass_on(threads, [&xs, &ys], Some(&grid), &link, kernel);
                     (1..n).map(|i| m.row(i, Some(&grid))).collect::<Vec<_>>()
                 };
                 let one = sums(1, PairKernel::Auto);

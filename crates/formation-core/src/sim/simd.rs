@@ -297,19 +297,19 @@ mod avx512 {
         }
         #[inline(always)]
         fn gt(self, o: Self) -> Mask8 {
-            Mask8(unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) })
+            self.compare::<_CMP_GT_OQ>(o)
         }
         #[inline(always)]
         fn lt(self, o: Self) -> Mask8 {
-            Mask8(unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) })
+            self.compare::<_CMP_LT_OQ>(o)
         }
         #[inline(always)]
         fn le(self, o: Self) -> Mask8 {
-            Mask8(unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, o.0) })
+            self.compare::<_CMP_LE_OQ>(o)
         }
         #[inline(always)]
         fn eq(self, o: Self) -> Mask8 {
-            Mask8(unsafe { _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(self.0, o.0) })
+            self.compare::<_CMP_EQ_OQ>(o)
         }
         #[inline(always)]
         fn none() -> Mask8 {
@@ -374,6 +374,12 @@ mod avx512 {
     }
 
     impl F64x8 {
+        /// The lanes where `self` and `o` satisfy predicate `P` (`_CMP_GT_OQ`, …).
+        #[inline(always)]
+        fn compare<const P: i32>(self, o: Self) -> Mask8 {
+            Mask8(unsafe { _mm512_cmp_pd_mask::<P>(self.0, o.0) })
+        }
+
         #[inline(always)]
         fn lanes(self) -> [f64; 8] {
             let mut l = [0.0; 8];
