@@ -282,7 +282,7 @@ fn sonar(c: &mut Criterion) {
             b.iter(|| {
                 let mut f = [0.0; 2];
                 for &p in ps {
-                    let g = ring.sense(&world, black_box(p), None, RADIUS, rep, &mut rng, &mut out);
+                    let g = ring.sense(&world, black_box(p), None, RADIUS, &[], rep, &mut rng, &mut out);
                     f = [f[0] + g[0], f[1] + g[1]];
                 }
                 f
@@ -292,7 +292,7 @@ fn sonar(c: &mut Criterion) {
             b.iter(|| {
                 let mut f = [0.0; 2];
                 for (&p, &h) in ps.iter().zip(&headings) {
-                    let g = ring.sense(&world, black_box(p), Some(h), RADIUS, rep, &mut rng, &mut out);
+                    let g = ring.sense(&world, black_box(p), Some(h), RADIUS, &[], rep, &mut rng, &mut out);
                     f = [f[0] + g[0], f[1] + g[1]];
                 }
                 f

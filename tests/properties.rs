@@ -185,8 +185,48 @@ fn run_within_limits() -> impl Strategy<Value = Run> {
 /// The scenario of `run` on its world, with robots on clear free cells; `None` when no
 /// candidate leader start is clear.
 fn build(run: &Run) -> Option<Simulation> {
-    let map = write_world(&run.rects);
-    let world = World::load(&map, RES, true).unwrap();
+    build_on(run, &write_world(&run.rects))
+}
+
+/// One-cell walls: runs of single pixels from (x, y), `len` long, horizontal, vertical or
+/// diagonal either way (diagonal cells touch only at their corners).
+type Fence = (u32, u32, u32, usize);
+
+fn fences() -> impl Strategy<Value = Vec<Fence>> {
+    prop::collection::vec((0..PIXELS, 0..PIXELS, 5u32..120, 0usize..4), 1..10)
+}
+
+fn write_fences(fences: &[Fence]) -> std::path::PathBuf {
+    const DIRS: [(i64, i64); 4] = [(1, 0), (0, 1), (1, 1), (1, -1)];
+    let fences = fences.to_vec();
+    write_map("fences", PIXELS, PIXELS, move |x, y| {
+        let on = fences.iter().any(|&(x0, y0, len, dir)| {
+            let (dx, dy) = DIRS[dir];
+            let k = if dx != 0 { i64::from(x) - i64::from(x0) } else { i64::from(y) - i64::from(y0) };
+            (0..i64::from(len)).contains(&k)
+                && i64::from(x) == i64::from(x0) + dx * k
+                && i64::from(y) == i64::from(y0) + dy * k
+        });
+        if on { [0; 3] } else { [255; 3] }
+    })
+}
+
+/// The deepest body–body and body–obstacle overlaps of the current state (m), by brute force.
+fn overlaps(sim: &Simulation) -> (f64, f64) {
+    let (p, r) = (sim.positions(), sim.radii());
+    let mut pair: f64 = 0.0;
+    for a in 0..p.len() {
+        for b in a + 1..p.len() {
+            pair = pair.max(r[a] + r[b] - (p[a][0] - p[b][0]).hypot(p[a][1] - p[b][1]));
+        }
+    }
+    let wall = p.iter().zip(&r).map(|(q, r)| r - sim.world().clearance(*q)).fold(0.0, f64::max);
+    (pair, wall)
+}
+
+/// The scenario of `run` on the world `map`, with robots on clear free cells.
+fn build_on(run: &Run, map: &Path) -> Option<Simulation> {
+    let world = World::load(map, RES, true).unwrap();
     let margin = run.radius + 0.3;
     let clear = |p: [f64; 2]| world.clearance(p) >= margin;
     let leader = *run.leader.iter().find(|&&p| clear(p))?;
@@ -290,6 +330,72 @@ proptest! {
             }
         }
         metrics_finite(&sim).map_err(TestCaseError::fail)?;
+    }
+
+    /// With contacts resolved (the default), on worlds of one-cell walls (straight and
+    /// diagonal) and random teams of both kinds: after every step no body overlaps an
+    /// obstacle or another body by more than 1 cm, and nothing is NaN.
+    #[test]
+    fn resolved_bodies_never_overlap_walls_or_each_other(
+        run in run_within_limits(),
+        walls in fences(),
+        steps in 50u64..=300,
+    ) {
+        let Some(mut sim) = build_on(&run, &write_fences(&walls)) else {
+            return Err(TestCaseError::reject("no clear leader start"));
+        };
+        for k in 0..steps {
+            sim.step();
+            prop_assert!(all_finite(&sim), "step {}: {:?} {:?}", k + 1, sim.positions(), sim.velocities());
+            let (pair, wall) = overlaps(&sim);
+            prop_assert!(pair <= 0.01, "step {}: two bodies overlap by {pair} m", k + 1);
+            prop_assert!(wall <= 0.01, "step {}: a body is {wall} m inside a wall", k + 1);
+        }
+        metrics_finite(&sim).map_err(TestCaseError::fail)?;
+    }
+
+    /// Bodies pulled into each other (the vehicle link's d0 inside their diameter) exchange
+    /// momentum in contact equally and oppositely: with only pair forces and contacts acting,
+    /// Σ v of the holonomic (unit-mass) followers stays zero, while they touch and are held
+    /// apart.
+    #[test]
+    fn contacts_exchange_equal_and_opposite_momentum(
+        starts in prop::collection::vec([9.0..11.0f64, 9.0..11.0], 2..=8),
+        radius in 0.2..0.4f64,
+        xi in 2.0..10.0f64,
+        steps in 200u64..=500,
+    ) {
+        let mut team: Vec<[f64; 2]> = Vec::new();
+        for p in starts {
+            if team.iter().all(|q| (p[0] - q[0]).hypot(p[1] - q[1]) >= 2.0 * radius + 0.05) {
+                team.push(p);
+            }
+        }
+        prop_assume!(team.len() >= 2);
+        let map = write_world(&[]);
+        let text = format!(
+            "[world]\nmap = {:?}\nresolution = {RES:?}\n[robots]\nradius = {radius:?}\n\
+             [leader]\nkind = \"virtual\"\n[links.leader]\nxi = 1.0\nd0 = 0.5\nd1 = 1.0\n\
+             [links.vehicle]\npotential = \"quadratic\"\nxi = {xi:?}\nd0 = {:?}\nd1 = 30.0\n\
+             [obstacles]\neta = 0.0\nleader_eta = 0.0\n[sim]\nkappa = 0.0\nf_max = 0.0\nv_max = 0.0\n\
+             [team]\nleader = [0.5, 0.5]\nfollowers = {team:?}\n",
+            map.display().to_string(),
+            0.5 * radius,
+        );
+        let scenario = Scenario::from_toml(&text, "momentum.toml", Path::new("/"), &[]).unwrap();
+        let mut sim = Simulation::new(&scenario).unwrap();
+        for k in 0..steps {
+            sim.step();
+            let v = sim.velocities();
+            let (sx, sy) = v.iter().fold((0.0, 0.0), |(x, y), w| (x + w[0], y + w[1]));
+            let scale: f64 = v.iter().map(|w| w[0].abs() + w[1].abs()).sum();
+            prop_assert!(
+                sx.hypot(sy) <= 1e-9 * scale.max(f64::MIN_POSITIVE),
+                "step {}: Σv = ({sx:e}, {sy:e}) against Σ|v| = {scale:e}", k + 1
+            );
+            prop_assert!(overlaps(&sim).0 <= 0.01, "step {}: overlap {}", k + 1, overlaps(&sim).0);
+        }
+        prop_assert!(sim.metrics().collisions > 0, "the bodies never met");
     }
 
     /// Σ v of holonomic followers is conserved (it starts at zero) when only the pair forces

@@ -126,6 +126,7 @@ def main():
     world("test09_5", 40, 40, 0.1, field9, lead9, ring(lead9, 4.0, 5, 1.9))
     world("test09_10", 40, 40, 0.1, field9, lead9, rows)
     traps()
+    fences()
     swarm()
 
 
@@ -163,6 +164,29 @@ def traps():
     }
     for name, shapes in worlds.items():
         world(name, 40, 30, 0.1, shapes, start, team, folder="traps")
+
+
+def fences():
+    """worlds/maps/fences: one-pixel diagonal fences (0.05 m cells, cells touching only at
+    their corners) with narrow gaps, and a diagonal post between them: the world where single
+    sonar rays slip between the cells and bodies without contacts walk through walls."""
+    res = 0.05
+
+    def fence(x0, slope, gaps, y_range=(0.0, 8.0)):
+        # The pixels whose centre is within half a pixel (along x) of x = x0 + slope y.
+        def inside(x, y):
+            return (y_range[0] <= y <= y_range[1] and abs(x - (x0 + slope * y)) < res / 2
+                    and not any(a <= y <= b for a, b in gaps))
+        return inside
+
+    shapes = [
+        fence(3.0, 1.0, [(5.2, 6.6)]),                  # "/" from (3, 0) to (11, 8)
+        fence(21.0, -1.0, [(1.2, 2.6)]),                # "\" from (21, 0) to (13, 8)
+        fence(9.0, 1.0, [], y_range=(3.0, 4.6)),        # a diagonal post between them
+    ]
+    leader = (1.5, 4.0)
+    followers = [(0.7, 4.0), (1.1, 4.8), (1.1, 3.2), (0.7, 5.6)]
+    world("fences", 24, 8, res, shapes, leader, followers, folder="maps")
 
 
 def swarm():

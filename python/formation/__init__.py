@@ -13,6 +13,9 @@ Errors: ``FormationError`` is the root; ``ScenarioError`` and ``WorldError`` are
 ``formation.plot.plot(sim)`` draws a simulation with matplotlib (optional).
 ``formation.sweep(path, grid={"sim.kappa": [1.5, 2.0]}, seeds=2)`` runs a parameter sweep
 (the CLI's ``sweep``), here, on a process pool or on a dask cluster.
+``formation.VecSimulation(path, n_envs)`` steps batches of environments in Rust for
+controllers and learning; ``formation.env`` wraps it as PettingZoo and Gymnasium
+environments (``pip install pettingzoo gymnasium``).
 """
 
 from formation._formation import (
@@ -20,6 +23,7 @@ from formation._formation import (
     FormationError,
     ScenarioError,
     Simulation,
+    VecSimulation,
     WorldError,
     __version__,
 )
@@ -31,6 +35,7 @@ __all__ = [
     "FormationError",
     "ScenarioError",
     "Simulation",
+    "VecSimulation",
     "WorldError",
     "__version__",
     "plot",

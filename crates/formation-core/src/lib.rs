@@ -6,6 +6,7 @@
 //! fail.
 #![warn(missing_docs)]
 
+pub mod control;
 pub mod error;
 pub mod leader;
 pub mod metrics;

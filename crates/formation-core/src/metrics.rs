@@ -5,6 +5,10 @@ use serde::Serialize;
 /// Extra distance (m) a contact must open up by before it ends (hysteresis).
 pub const CONTACT_HYSTERESIS: f64 = 0.01;
 
+/// Gap (m) within which two bodies, or a body and an obstacle, touch: a micrometre, so that
+/// bodies the contact model holds exactly apart (up to rounding) are counted as touching.
+pub const CONTACT_SLACK: f64 = 1e-6;
+
 /// One metric value: counts stay integers.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]

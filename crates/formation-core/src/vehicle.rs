@@ -42,6 +42,18 @@ pub struct Body {
     pub limits: DriveLimits,
 }
 
+impl Body {
+    /// The mass the dynamics move (kg): `mass` for a differential robot, 1 for a holonomic
+    /// one, a unit-mass double integrator (2.10) whatever its `mass` says.
+    #[inline]
+    pub fn inertial_mass(&self) -> f64 {
+        match self.kind {
+            RobotKind::Holonomic => 1.0,
+            RobotKind::Differential => self.mass,
+        }
+    }
+}
+
 /// The state of a differential robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiffState {

@@ -149,3 +149,31 @@ pub fn points(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 2]>> {
     }
     Ok(out)
 }
+
+/// Actions: an array of shape `shape` whose last axis is 2, as rows of 2-vectors in
+/// row-major order; a non-finite entry is refused, naming its index.
+pub fn actions(value: &Bound<'_, PyAny>, shape: &[usize]) -> PyResult<Vec<[f64; 2]>> {
+    let expected = shape_text(shape);
+    let array = real_array(value, "actions", &expected)?;
+    let view = array.as_array();
+    if view.shape() != shape {
+        return Err(PyValueError::new_err(format!(
+            "actions: expected shape {expected}, got {}",
+            shape_text(view.shape())
+        )));
+    }
+    let flat: Vec<f64> = view.iter().copied().collect();
+    if let Some(k) = flat.iter().position(|v| !v.is_finite()) {
+        // The index of the bad entry along every axis.
+        let mut index = Vec::with_capacity(shape.len());
+        let mut rest = k;
+        for d in shape.iter().rev() {
+            index.push(rest % d);
+            rest /= d;
+        }
+        index.reverse();
+        let at = index.iter().map(usize::to_string).collect::<Vec<_>>().join(", ");
+        return Err(PyValueError::new_err(format!("actions: expected finite numbers, got {} at [{at}]", flat[k])));
+    }
+    Ok(flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
+}

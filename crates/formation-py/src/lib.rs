@@ -1,12 +1,14 @@
 //! Python bindings of formation-core: the native module `formation._formation`, wrapped by
 //! the pure-Python package `formation` (`python/formation/`).
 //!
-//! The module holds one class, `Simulation` (see [`simulation`]), and the exception tree
+//! The module holds two classes, `Simulation` (see [`simulation`]) and `VecSimulation` (see
+//! [`vec_env`]), and the exception tree
 //! (see [`errors`]). Built by maturin from the repository's root `pyproject.toml`.
 
 mod convert;
 mod errors;
 mod simulation;
+mod vec_env;
 
 use pyo3::prelude::*;
 
@@ -15,6 +17,7 @@ use pyo3::prelude::*;
 fn _formation(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<simulation::PySimulation>()?;
+    m.add_class::<vec_env::PyVecSimulation>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("METRIC_NAMES", pyo3::types::PyTuple::new(m.py(), formation_core::Metrics::NAMES)?)?;
     Ok(())

@@ -35,7 +35,7 @@ pub struct PySimulation {
 }
 
 /// `(key, TOML text)` pairs from an overrides dict.
-fn override_pairs(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, String)>> {
+pub(crate) fn override_pairs(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, String)>> {
     let Some(d) = overrides else { return Ok(Vec::new()) };
     let mut pairs = Vec::with_capacity(d.len());
     for (k, v) in d.iter() {
@@ -66,7 +66,7 @@ fn build(
 }
 
 /// A (rows, cols) float64 array owning `data` (row-major).
-fn matrix(py: Python<'_>, rows: usize, cols: usize, data: Vec<f64>) -> PyResult<Bound<'_, PyArray2<f64>>> {
+pub(crate) fn matrix(py: Python<'_>, rows: usize, cols: usize, data: Vec<f64>) -> PyResult<Bound<'_, PyArray2<f64>>> {
     Array2::from_shape_vec((rows, cols), data)
         .map(|a| a.into_pyarray(py))
         .map_err(|e| PyRuntimeError::new_err(format!("internal error: array shape: {e}")))
@@ -243,6 +243,35 @@ impl PySimulation {
             }
         }
         Ok(d)
+    }
+
+    /// Sets every follower's action for the next steps: float64 (n_followers, 2), the control
+    /// force (holonomic) or HP control (differential) added to the law under
+    /// `control.mode = "apf+action"` or replacing it under `"action"`; held until set again.
+    /// Raises `ValueError` for a wrong shape, a non-finite value, or `control.mode = "apf"`.
+    fn set_actions(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+        let rows = convert::actions(actions, &[self.inner.n_followers(), 2])?;
+        self.inner.set_actions(&rows).map_err(|e| errors::to_py(py, e))
+    }
+
+    /// Every follower's observation of the current state, float64 (n_followers,
+    /// observation_dim); the columns are `observation_names`.
+    fn observation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let o = self.inner.observations();
+        matrix(py, self.inner.n_followers(), o.dim, o.data)
+    }
+
+    /// Every follower's reward for the last step, float64 (n_followers,) (weights
+    /// `[reward]`; zeros before the first step).
+    fn rewards<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.rewards().into_pyarray(py)
+    }
+
+    /// The names of the observation's columns.
+    #[getter]
+    fn observation_names(&self) -> Vec<String> {
+        let sc = self.inner.scenario();
+        formation_core::control::observation_names(self.inner.n_bearings(), sc.observation.neighbours)
     }
 
     /// The effective scenario as TOML text, every default filled in.

@@ -59,6 +59,18 @@ pub struct Scenario {
     /// Metric settings.
     #[serde(default)]
     pub metrics: MetricsConfig,
+    /// The contact model.
+    #[serde(default)]
+    pub physics: PhysicsConfig,
+    /// Who decides the followers' control (the law, actions, or both).
+    #[serde(default)]
+    pub control: crate::control::ControlConfig,
+    /// What a follower observes.
+    #[serde(default)]
+    pub observation: crate::control::ObservationConfig,
+    /// The reward's weights.
+    #[serde(default)]
+    pub reward: crate::control::RewardConfig,
     /// Folder that relative paths are resolved against (the scenario file's).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -417,11 +429,23 @@ pub struct SonarConfig {
     pub range: f64,
     /// Standard deviation (m) of Gaussian range noise; 0 = exact.
     pub noise_std: f64,
+    /// Whether the rays stop at teammates' bodies too (a real ring sees them; the thesis'
+    /// sensing layer sees the map only).
+    pub sees_robots: bool,
+    /// Each bearing's beam width (degrees): its reading is the nearest echo inside the cone
+    /// (real sonars have 15–30°); 0 = one ray a bearing.
+    pub beam_deg: f64,
 }
 
 impl Default for SonarConfig {
     fn default() -> Self {
-        Self { bearings_deg: vec![-135.0, -90.0, -45.0, 0.0, 45.0, 90.0, 135.0, 180.0], range: 4.0, noise_std: 0.0 }
+        Self {
+            bearings_deg: vec![-135.0, -90.0, -45.0, 0.0, 45.0, 90.0, 135.0, 180.0],
+            range: 4.0,
+            noise_std: 0.0,
+            sees_robots: false,
+            beam_deg: 0.0,
+        }
     }
 }
 
@@ -609,6 +633,26 @@ pub struct GoalConfig {
     pub center: [f64; 2],
     /// Radius (m).
     pub radius: f64,
+}
+
+/// `[physics] contacts`: what happens when bodies meet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ContactModel {
+    /// Bodies cannot pass through obstacles or each other: after every step overlaps are
+    /// projected out and the approaching normal velocity removed (inelastic).
+    #[default]
+    Resolve,
+    /// The thesis' idealisation: bodies pass through everything; contacts are only counted.
+    None,
+}
+
+/// `[physics]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsConfig {
+    /// The contact model.
+    pub contacts: ContactModel,
 }
 
 /// `[metrics]`.

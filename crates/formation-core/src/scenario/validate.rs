@@ -196,6 +196,10 @@ impl Scenario {
         }
         c.non_negative("sonar.range", self.sonar.range)?;
         c.non_negative("sonar.noise_std", self.sonar.noise_std)?;
+        c.non_negative("sonar.beam_deg", self.sonar.beam_deg)?;
+        if self.sonar.beam_deg >= 360.0 {
+            return Err(c.fail("sonar.beam_deg", format!("must be < 360 (got {})", self.sonar.beam_deg)));
+        }
         let o = &self.obstacles;
         c.non_negative("obstacles.eta", o.eta)?;
         c.positive("obstacles.dl", o.dl)?;
@@ -244,6 +248,16 @@ impl Scenario {
             return Err(c.fail("sim.stop_when_arrived", "needs a [goal]"));
         }
         c.positive("metrics.trap_distance", self.metrics.trap_distance)?;
+        let w = &self.reward;
+        for (key, v) in [
+            ("reward.formation", w.formation),
+            ("reward.progress", w.progress),
+            ("reward.collision", w.collision),
+            ("reward.obstacle", w.obstacle),
+            ("reward.action", w.action),
+        ] {
+            c.finite(key, v)?;
+        }
         Ok(())
     }
 }
@@ -274,6 +288,19 @@ mod tests {
             ("[leader]\npath = [[1.0, nan]]", "leader.path[0][1]"),
             ("[random]\nmin = 3.0\nmax = -3.0", "random.min"),
             ("[goal]\ncenter = [1.0, 1.0]\nradius = -1.0", "goal.radius"),
+            ("[sonar]\nbeam_deg = -5.0", "sonar.beam_deg"),
+            ("[sonar]\nbeam_deg = 360.0", "sonar.beam_deg"),
+            ("[sonar]\nbeam_deg = nan", "sonar.beam_deg"),
+            ("[reward]\nprogress = inf", "reward.progress"),
+            // Wrong types and unknown names: the file's line, and what was expected.
+            ("[sonar]\nsees_robots = 1", "s.toml:4: invalid type: integer `1`, expected a boolean"),
+            ("[physics]\ncontacts = \"bounce\"", "s.toml:4: unknown variant `bounce`, expected `resolve` or `none`"),
+            ("[physics]\nfriction = 1.0", "s.toml:4: unknown field `friction`"),
+            (
+                "[control]\nmode = \"rl\"",
+                "s.toml:4: unknown variant `rl`, expected one of `apf`, `apf+action`, `action`",
+            ),
+            ("[observation]\nneighbours = -1", "s.toml:4: invalid value: integer `-1`, expected usize"),
         ] {
             let e = error_of(extra);
             assert!(e.contains(key), "{extra:?}: {e}");

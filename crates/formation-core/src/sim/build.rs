@@ -171,7 +171,10 @@ impl Simulation {
             leader_repulsion: Repulsion { eta: o.leader_eta, dl: o.leader_dl },
             random: (scenario.random.max > scenario.random.min).then_some((scenario.random.min, scenario.random.max)),
         };
-        let sonar = SonarParams::new(&scenario.sonar.bearings_deg, scenario.sonar.range, scenario.sonar.noise_std);
+        let r_max = specs.iter().map(|s| s.body.radius).fold(0.0, f64::max);
+        let mut sonar = SonarParams::new(&scenario.sonar.bearings_deg, scenario.sonar.range, scenario.sonar.noise_std)
+            .with_beam(scenario.sonar.beam_deg, world.grid.resolution(), r_max);
+        sonar.sees_robots = scenario.sonar.sees_robots;
         let state = State {
             x: team.iter().map(|t| t.0[0]).collect(),
             y: team.iter().map(|t| t.0[1]).collect(),
@@ -199,7 +202,11 @@ impl Simulation {
             topology: Arc::new(topology),
             neighbours: Default::default(),
             mutual: Default::default(),
-            contact_reach: 2.0 * specs.iter().map(|s| s.body.radius).fold(0.0, f64::max),
+            contact_reach: 2.0 * specs.iter().map(|s| s.body.radius + s.body.l).fold(0.0, f64::max),
+            contacts: Default::default(),
+            actions: vec![[0.0; 2]; n],
+            memory: super::ControlMemory { goal_distance: vec![0.0; n - 1], actions: vec![[0.0; 2]; n - 1] },
+            bodies_grid: Default::default(),
             nearest_other_group: vec![f64::INFINITY; n],
             dropped: vec![0; n],
             initial: state.clone(),
@@ -239,6 +246,9 @@ impl Simulation {
         self.track_log = TrackLog::new(self.scenario.tracking.log_len, self.scenario.tracking.log_spacing);
         self.caps.fill(None);
         self.dropped.fill(0);
+        self.actions.fill([0.0; 2]);
+        self.memory.goal_distance.fill(0.0);
+        self.memory.actions.fill([0.0; 2]);
         self.tracker = self.new_tracker();
     }
 }

@@ -4,7 +4,8 @@ use rayon::prelude::*;
 
 use super::Simulation;
 use super::neighbours::NeighbourGrid;
-use crate::metrics::{CONTACT_HYSTERESIS, Metrics};
+use super::proximity::PairSearch;
+use crate::metrics::{CONTACT_HYSTERESIS, CONTACT_SLACK, Metrics};
 
 /// Running extrema and contact sets.
 #[derive(Debug, Clone)]
@@ -13,9 +14,10 @@ pub(crate) struct Tracker {
     contacts: Vec<(u32, u32)>,
     next_contacts: Vec<(u32, u32)>,
     candidates: Vec<usize>,
-    binned: Vec<((i64, i64), usize)>,
-    /// The contact search's output, one buffer a fixed piece of `binned`.
-    pieces: Vec<Vec<(u32, u32)>>,
+    search: PairSearch,
+    /// The largest HP offset L of the team (0 for holonomic teams): the most a centre
+    /// distance and an HP distance can differ by, per robot.
+    hp_offset_max: f64,
     collisions: u64,
     min_clearance: f64,
     obstacle_contact: Vec<bool>,
@@ -42,8 +44,8 @@ impl Tracker {
             contacts: Vec::new(),
             next_contacts: Vec::new(),
             candidates: Vec::new(),
-            binned: Vec::new(),
-            pieces: Vec::new(),
+            search: PairSearch::default(),
+            hp_offset_max: 0.0,
             collisions: 0,
             min_clearance: initial_clearance,
             obstacle_contact: vec![false; n],
@@ -116,6 +118,7 @@ impl Simulation {
         let mut t = Tracker::new(n, self.current_clearance());
         let is_diff = |&i: &usize| self.bodies[i].kind == crate::scenario::RobotKind::Differential;
         t.differential = (self.first_body()..n).filter(is_diff).map(|i| i as u32).collect();
+        t.hp_offset_max = self.bodies.iter().map(|b| b.l).fold(0.0, f64::max);
         t
     }
 
@@ -137,7 +140,8 @@ impl Simulation {
         let t = &mut self.tracker;
         let s = &self.state;
         let r_max = self.radius.iter().copied().fold(0.0, f64::max);
-        let (caps, dropped, clearance) = (&self.caps, &self.dropped, &self.clearance);
+        let (caps, dropped, clearance, bodies) = (&self.caps, &self.dropped, &self.clearance, &self.bodies);
+        let l_max = t.hp_offset_max;
         let (nearest, other) = (&self.nearest, &self.nearest_other_group);
         let tally = (first..n)
             .into_par_iter()
@@ -151,13 +155,15 @@ impl Simulation {
                     a.switches += u64::from(tracking != *was_tracking);
                     *was_tracking = tracking;
                     a.dropped += u64::from(dropped[i]);
-                    a.min_pair = a.min_pair.min(nearest[i]);
+                    // An upper bound on the least centre distance: i's centre is at most
+                    // L_i + L_max farther from its HP-nearest body's centre than the HPs are.
+                    a.upper = a.upper.min(nearest[i] + bodies[i].l + l_max);
                     a.min_intergroup = a.min_intergroup.min(other[i]);
                 }
                 a.max_speed = a.max_speed.max((s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i]).sqrt());
                 let c = clearance[i];
                 a.min_clearance = a.min_clearance.min(c);
-                if !*contact && c < 0.0 {
+                if !*contact && c < CONTACT_SLACK {
                     *contact = true;
                     a.obstacle_contacts += 1;
                 } else if *contact && c > CONTACT_HYSTERESIS {
@@ -172,19 +178,26 @@ impl Simulation {
         t.max_speed = t.max_speed.max(tally.max_speed);
         t.min_clearance = t.min_clearance.min(tally.min_clearance);
         t.obstacle_contacts += tally.obstacle_contacts;
-        t.min_pair = t.min_pair.min(tally.min_pair);
         t.min_intergroup = t.min_intergroup.min(tally.min_intergroup);
         t.turn_rate_samples += t.differential.len() as u64;
         for &i in &t.differential {
             t.turn_rate_sq += s.omega[i as usize] * s.omega[i as usize];
         }
+        // Contacts and the least pair distance, on body centres. A pair closer than `wanted`
+        // may lower the metric, and one within `touch` may be in contact; both are among the
+        // robots whose HP-nearest distance, less the HP offsets, is within the larger reach
+        // (for a holonomic team the offsets are 0 and the bounds exact).
+        let touch = 2.0 * r_max + CONTACT_HYSTERESIS;
+        let wanted = t.min_pair.min(tally.upper);
+        let reach = if wanted.is_finite() { touch.max(wanted) } else { touch };
         t.candidates.clear();
-        t.candidates.extend((1..n).filter(|&i| nearest[i] < self.radius[i] + r_max + CONTACT_HYSTERESIS));
-        // The binned list is sorted below, so where the leader joins does not matter.
+        t.candidates.extend((1..n).filter(|&i| nearest[i] - bodies[i].l - l_max <= reach));
+        // The pair search sorts its bins, so where the leader joins does not matter.
         if !t.candidates.is_empty() && self.leader_is_body {
             t.candidates.push(0);
         }
-        t.update_contacts(&s.x, &s.y, &self.radius, 2.0 * r_max + CONTACT_HYSTERESIS);
+        t.search.search(&t.candidates, &s.x, &s.y, reach);
+        t.update_contacts(&self.radius);
     }
 }
 
@@ -201,7 +214,7 @@ struct Tally {
     obstacle_contacts: u64,
     max_speed: f64,
     min_clearance: f64,
-    min_pair: f64,
+    upper: f64,
     min_intergroup: f64,
 }
 
@@ -214,7 +227,7 @@ impl Default for Tally {
             obstacle_contacts: 0,
             max_speed: 0.0,
             min_clearance: f64::INFINITY,
-            min_pair: f64::INFINITY,
+            upper: f64::INFINITY,
             min_intergroup: f64::INFINITY,
         }
     }
@@ -229,94 +242,31 @@ impl Tally {
             obstacle_contacts: self.obstacle_contacts + o.obstacle_contacts,
             max_speed: self.max_speed.max(o.max_speed),
             min_clearance: self.min_clearance.min(o.min_clearance),
-            min_pair: self.min_pair.min(o.min_pair),
+            upper: self.upper.min(o.upper),
             min_intergroup: self.min_intergroup.min(o.min_intergroup),
         }
     }
 }
 
-/// Sorts a list of distinct keys, on the rayon pool when it is long: distinct keys have one
-/// sorted order however it is reached. (A parallel sort hands its work to the pool as soon
-/// as it splits, from a few thousand keys; for a short list that hop costs more than it saves.)
-fn sort_unique<T: Ord + Send>(v: &mut [T]) {
-    if v.len() < 2 * OBSERVE_TASK { v.sort_unstable() } else { v.par_sort_unstable() }
-}
-
-/// Entries of the binned candidates a rayon task of the contact search takes (fixed, so the
-/// pieces, and the order they are joined in, do not depend on the thread count).
-const CONTACT_CHUNK: usize = 4096;
-
 impl Tracker {
-    /// The contacts among the candidates (row indices into `x`, `y`, `radius`), against the
-    /// previous step's: a pair touches when closer than its radii, and stays in contact
-    /// until it parts by [`CONTACT_HYSTERESIS`]; each new contact is a collision. Only
-    /// robots near another can be in contact: they are binned in cells `reach` (one contact
-    /// distance plus the hysteresis) wide, and the pairs of neighbouring cells checked exactly.
-    fn update_contacts(&mut self, x: &[f64], y: &[f64], radius: &[f64], reach: f64) {
-        let cell = |i: usize| ((x[i] / reach).floor() as i64, (y[i] / reach).floor() as i64);
-        self.binned.clear();
-        self.binned.par_extend(self.candidates.par_iter().with_min_len(OBSERVE_TASK).map(|&i| (cell(i), i)));
-        sort_unique(&mut self.binned);
-        let pieces = self.binned.len().div_ceil(CONTACT_CHUNK);
-        if self.pieces.len() < pieces {
-            self.pieces.resize(pieces, Vec::new());
-        }
-        let (binned, contacts) = (&self.binned, &self.contacts);
-        let collisions: u64 = self.pieces[..pieces]
-            .par_iter_mut()
-            .enumerate()
-            .map(|(piece, out)| {
-                out.clear();
-                let mut collisions = 0;
-                let range = piece * CONTACT_CHUNK..((piece + 1) * CONTACT_CHUNK).min(binned.len());
-                // In sorted order the cells (nx, cy − 1…cy + 1) are one run, and its ends
-                // only move forward as (cx, cy) grows: one cursor pair a column.
-                let mut ends: Option<[(usize, usize); 3]> = None;
-                // The first index from `k` on whose cell is not below `key` (`above`: not at
-                // or below it).
-                let forward = |mut k: usize, key: (i64, i64), above: bool| {
-                    while k < binned.len() && (binned[k].0 < key || (above && binned[k].0 == key)) {
-                        k += 1;
-                    }
-                    k
-                };
-                for &((cx, cy), a) in &binned[range] {
-                    let prev = ends.unwrap_or_else(|| {
-                        [cx - 1, cx, cx + 1].map(|nx| {
-                            let lo = binned.partition_point(|&(c, _)| c < (nx, cy - 1));
-                            (lo, lo)
-                        })
-                    });
-                    let mut now = prev;
-                    for (k, nx) in (cx - 1..=cx + 1).enumerate() {
-                        let lo = forward(prev[k].0, (nx, cy - 1), false);
-                        let hi = forward(prev[k].1.max(lo), (nx, cy + 1), true);
-                        now[k] = (lo, hi);
-                        for &(_, b) in &binned[lo..hi] {
-                            if b <= a {
-                                continue;
-                            }
-                            let d = (x[a] - x[b]).hypot(y[a] - y[b]);
-                            let touch = radius[a] + radius[b];
-                            let key = (a as u32, b as u32);
-                            let was = contacts.binary_search(&key).is_ok();
-                            if d < touch || (was && d <= touch + CONTACT_HYSTERESIS) {
-                                collisions += u64::from(!was);
-                                out.push(key);
-                            }
-                        }
-                    }
-                    ends = Some(now);
-                }
-                collisions
-            })
-            .sum();
-        self.collisions += collisions;
+    /// Folds the pair search's result into the metrics: the least distance found, and the
+    /// contacts against the previous step's. A pair touches when its centres are closer than
+    /// its radii (within [`CONTACT_SLACK`]), and stays in contact until it parts by [`CONTACT_HYSTERESIS`]; each new
+    /// contact is a collision.
+    fn update_contacts(&mut self, radius: &[f64]) {
         self.next_contacts.clear();
-        for out in &self.pieces[..pieces] {
-            self.next_contacts.extend_from_slice(out);
+        for p in &self.search.found {
+            self.min_pair = self.min_pair.min(p.d);
+            let (a, b) = (p.a as usize, p.b as usize);
+            let touch = radius[a] + radius[b];
+            let key = (p.a, p.b);
+            let was = self.contacts.binary_search(&key).is_ok();
+            if p.d < touch + CONTACT_SLACK || (was && p.d <= touch + CONTACT_HYSTERESIS) {
+                self.collisions += u64::from(!was);
+                // The search's pairs come sorted, so these do too.
+                self.next_contacts.push(key);
+            }
         }
-        sort_unique(&mut self.next_contacts);
         std::mem::swap(&mut self.contacts, &mut self.next_contacts);
     }
 }
@@ -375,70 +325,4 @@ fn formation_error(sim: &Simulation) -> (f64, u64) {
         })
         .collect();
     rows.iter().fold((0.0, 0u64), |(e, l), &(re, rl)| (e + re, l + rl))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::{RngExt, SeedableRng};
-
-    /// The contacts every pair of candidates has, by brute force.
-    fn all_pairs(x: &[f64], y: &[f64], radius: &[f64], candidates: &[usize], was: &[(u32, u32)]) -> Vec<(u32, u32)> {
-        let mut out = Vec::new();
-        for (k, &a) in candidates.iter().enumerate() {
-            for &b in &candidates[k + 1..] {
-                let (a, b) = (a.min(b), a.max(b));
-                let d = (x[a] - x[b]).hypot(y[a] - y[b]);
-                let touch = radius[a] + radius[b];
-                let key = (a as u32, b as u32);
-                if d < touch || (d <= touch + CONTACT_HYSTERESIS && was.binary_search(&key).is_ok()) {
-                    out.push(key);
-                }
-            }
-        }
-        out.sort_unstable();
-        out
-    }
-
-    /// Enough touching robots that the contact search runs in several pieces: it finds the
-    /// pairs brute force finds, keeps contacts by the hysteresis, counts each new one once,
-    /// and gives the same on one thread as on two.
-    #[test]
-    fn the_contact_search_in_pieces_matches_all_pairs_on_any_thread_count() {
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
-        let n = 3 * CONTACT_CHUNK;
-        let radius: Vec<f64> = (0..n).map(|_| rng.random_range(0.1..0.3)).collect();
-        let mut x: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
-        let mut y: Vec<f64> = (0..n).map(|_| rng.random_range(-25.0..25.0)).collect();
-        // Every other robot a candidate, in a scrambled order, as the leader may come last.
-        let mut candidates: Vec<usize> = (0..n).step_by(2).collect();
-        let last = candidates.len() - 1;
-        candidates.swap(0, last);
-        let reach = 2.0 * 0.3 + CONTACT_HYSTERESIS;
-        let run = |threads: usize, x: &[f64], y: &[f64], t: &mut Tracker| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| {
-                t.candidates.clone_from(&candidates);
-                t.update_contacts(x, y, &radius, reach);
-            });
-        };
-        let (mut one, mut two) = (Tracker::new(n, 0.0), Tracker::new(n, 0.0));
-        let mut expected = Vec::new();
-        let mut collisions = 0;
-        for step in 0..3 {
-            let next = all_pairs(&x, &y, &radius, &candidates, &expected);
-            collisions += next.iter().filter(|k| expected.binary_search(k).is_err()).count() as u64;
-            expected = next;
-            run(1, &x, &y, &mut one);
-            run(2, &x, &y, &mut two);
-            assert!(!expected.is_empty());
-            assert_eq!(one.contacts, expected, "step {step}");
-            assert_eq!(two.contacts, expected, "step {step}");
-            assert_eq!((one.collisions, two.collisions), (collisions, collisions), "step {step}");
-            // Jiggle by less than the hysteresis, so that some contacts persist only by it.
-            for v in x.iter_mut().chain(y.iter_mut()) {
-                *v += rng.random_range(-0.6..0.6) * CONTACT_HYSTERESIS;
-            }
-        }
-    }
 }

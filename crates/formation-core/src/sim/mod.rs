@@ -5,10 +5,12 @@
 //! 1..n. Public accessors hide a virtual leader from the body arrays, as DESIGN §3 asks.
 
 mod build;
+mod contact;
 mod measure;
 mod mutual;
 mod neighbours;
 mod pairs;
+mod proximity;
 // The one module with `unsafe`: AVX-512 intrinsics behind a run-time CPU check.
 #[allow(unsafe_code)]
 mod simd;
@@ -71,6 +73,14 @@ pub(crate) struct State {
     pub omega: Vec<f64>,
 }
 
+/// What a reward compares the state with: each follower's distance to the goal at the
+/// start of the last step and the action it applied (one entry a follower).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ControlMemory {
+    pub goal_distance: Vec<f64>,
+    pub actions: Vec<[f64; 2]>,
+}
+
 /// A running simulation.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -99,8 +109,17 @@ pub struct Simulation {
     topology: Arc<Topology>,
     neighbours: NeighbourGrid,
     mutual: MutualPass,
-    /// Twice the largest radius: the distance within which two bodies can touch.
+    /// The farthest apart two HPs can be while their bodies touch: twice the largest radius
+    /// and twice the largest HP offset.
     contact_reach: f64,
+    /// Body centres binned for the sonar's view of teammates (`[sonar] sees_robots`).
+    bodies_grid: NeighbourGrid,
+    /// Each follower's action (rows 1…n; row 0 unused), held until set again.
+    actions: Vec<[f64; 2]>,
+    /// What the last step's rewards compare with.
+    memory: ControlMemory,
+    /// The contact model's buffers (`[physics] contacts = "resolve"`).
+    contacts: contact::Contacts,
     nearest_other_group: Vec<f64>,
     dropped: Vec<u32>,
     repulsion: Vec<[f64; 2]>,
@@ -166,6 +185,19 @@ impl Simulation {
     pub fn hp_positions(&self) -> Vec<[f64; 2]> {
         (self.first_body()..self.state.x.len())
             .map(|i| vehicle::hp_position([self.state.x[i], self.state.y[i]], self.state.heading[i], self.bodies[i].l))
+            .collect()
+    }
+    /// Holonomic points' velocities (m/s, 2.24) of the current state; the body velocity for
+    /// holonomic robots.
+    pub fn hp_velocities(&self) -> Vec<[f64; 2]> {
+        let s = &self.state;
+        (self.first_body()..s.x.len())
+            .map(|i| match self.bodies[i].kind {
+                crate::scenario::RobotKind::Holonomic => [s.vx[i], s.vy[i]],
+                crate::scenario::RobotKind::Differential => {
+                    vehicle::hp_velocity(s.heading[i], s.speed[i], s.omega[i], self.bodies[i].l)
+                }
+            })
             .collect()
     }
     /// Robot kinds, row by row.
@@ -239,6 +271,15 @@ impl Simulation {
         }
         self.driver.set_path(path);
         Ok(())
+    }
+
+    /// Stores validated actions (one a follower) for the next steps.
+    pub(crate) fn store_actions(&mut self, actions: &[[f64; 2]]) {
+        self.actions[1..].copy_from_slice(actions);
+    }
+    /// What the last step's rewards compare with.
+    pub(crate) fn control_memory(&self) -> &ControlMemory {
+        &self.memory
     }
 
     /// The metrics so far.

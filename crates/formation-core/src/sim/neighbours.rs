@@ -162,6 +162,16 @@ impl NeighbourGrid {
         self.cell_runs(c % self.nx, c / self.nx)
     }
 
+    /// The three runs of sorted positions that cover the 3 × 3 cells around point `p`'s
+    /// cell (clamped into the grid: a point outside it has no robot within reach beyond the
+    /// edge cells).
+    #[inline]
+    pub fn runs_at(&self, p: [f64; 2]) -> [Range<usize>; 3] {
+        let cx = (((p[0] - self.origin[0]) / self.cell).max(0.0) as usize).min(self.nx - 1);
+        let cy = (((p[1] - self.origin[1]) / self.cell).max(0.0) as usize).min(self.ny - 1);
+        self.cell_runs(cx, cy)
+    }
+
     /// The three runs of sorted positions that cover the 3 × 3 cells around cell (cx, cy).
     #[inline]
     fn cell_runs(&self, cx: usize, cy: usize) -> [Range<usize>; 3] {
@@ -227,6 +237,19 @@ mod tests {
                     }
                 }
                 assert_eq!(grid.xs[grid.slot[i] as usize], xs[i]);
+                let mut at: Vec<usize> = grid.runs_at([xs[i], ys[i]]).into_iter().flatten().collect();
+                at.sort_unstable();
+                let mut own: Vec<usize> = grid.runs(i).into_iter().flatten().collect();
+                own.sort_unstable();
+                assert_eq!(at, own);
+            }
+            // A point off the team's box still finds the robots within reach of it.
+            let p = [spread + 0.5 * reach, -spread - 0.5 * reach];
+            let near: Vec<usize> = grid.runs_at(p).into_iter().flatten().map(|s| grid.order[s] as usize).collect();
+            for j in 1..n {
+                if (xs[j] - p[0]).hypot(ys[j] - p[1]) <= reach {
+                    assert!(near.contains(&j));
+                }
             }
             assert_eq!(grid.candidates(), total as u64);
         }

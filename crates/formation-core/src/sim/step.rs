@@ -5,12 +5,13 @@ use std::time::Instant;
 use rand::RngExt;
 use rayon::prelude::*;
 
-use super::Simulation;
 use super::pairs::{PairInputs, PairSum, SquaredBounds, interaction_force, interaction_force_fast};
+use super::{Simulation, contact};
+use crate::control::ControlMode;
 use crate::metrics::CONTACT_HYSTERESIS;
 use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
-use crate::scenario::{NeighbourSearch, RobotKind, TrackingMode};
+use crate::scenario::{ContactModel, NeighbourSearch, RobotKind, TrackingMode};
 use crate::tracking::{self, Probe};
 use crate::vehicle::{self, DiffState};
 
@@ -48,14 +49,19 @@ impl Simulation {
         let v_cmd = self.driver.command([self.state.x[0], self.state.y[0]]);
         self.update_holonomic_points();
 
+        if self.scenario.control.mode != ControlMode::Apf {
+            self.remember_for_rewards();
+        }
+
         // 1. Sensing: sonar repulsion and the clearance a metric may need, per body.
+        let sees_robots = self.sonar.sees_robots && !self.sonar.is_empty() && self.bind_bodies_for_sonar();
         {
             let (world, field, sonar, state, bodies) =
                 (&*self.world, &*self.field, &self.sonar, &self.state, &self.bodies);
+            let (radius, grid) = (&self.radius, sees_robots.then_some(&self.bodies_grid));
             let threshold = self.tracker.clearance_threshold();
             let stride = sonar.len().max(1);
-            let h = world.grid.resolution();
-            let (lo, hi) = (world.grid.origin(), world.grid.upper());
+            let leader_body = self.leader_is_body;
             self.repulsion[first..]
                 .par_iter_mut()
                 .zip(self.readings[first * stride..].par_chunks_mut(stride))
@@ -69,14 +75,23 @@ impl Simulation {
                     let body = &bodies[i];
                     let rp = if i == 0 { p.leader_repulsion } else { p.repulsion };
                     // A lower bound on the distance from q to any obstacle or the map edge.
-                    let (cx, cy) = world.grid.cell_of(q);
-                    let edge = (q[0] - lo[0]).min(q[1] - lo[1]).min(hi[0] - q[0]).min(hi[1] - q[1]);
-                    let bound = (field.at(cx, cy) - h * std::f64::consts::SQRT_2).min(edge);
+                    let bound = field.lower_bound(&world.grid, q);
                     // World-fixed bearings for holonomic robots, body-fixed for differential.
                     let heading = (body.kind == RobotKind::Differential).then_some(state.heading[i]);
+                    let teammates = grid.map_or_else(Vec::new, |g| {
+                        let reach = body.radius + sonar.range;
+                        let near = |j: usize| (state.x[j] - q[0]).hypot(state.y[j] - q[1]) <= reach + radius[j];
+                        let cells = if i == 0 { g.runs_at(q) } else { g.runs(i) };
+                        let rows = cells.into_iter().flatten().map(|s| g.order[s] as usize);
+                        let leader = (leader_body && i != 0).then_some(0);
+                        rows.chain(leader)
+                            .filter(|&j| j != i && near(j))
+                            .map(|j| [state.x[j], state.y[j], radius[j]])
+                            .collect()
+                    });
                     *rep = if sonar.is_empty() {
                         [0.0; 2]
-                    } else if (bound - body.radius) * (1.0 - 1e-6) > sonar.range {
+                    } else if teammates.is_empty() && (bound - body.radius) * (1.0 - 1e-6) > sonar.range {
                         // No ray from the boundary can reach an obstacle within range: the
                         // ring reads nothing, exactly as casting it would (no echo, no noise
                         // draw), at the cost of one lookup. (The factor covers the field's
@@ -84,7 +99,7 @@ impl Simulation {
                         out.fill(f64::INFINITY);
                         [0.0; 2]
                     } else {
-                        sonar.sense(world, q, heading, body.radius, rp, rng, out)
+                        sonar.sense(world, q, heading, body.radius, &teammates, rp, rng, out)
                     };
                     // The same bound skips the exact clearance query for robots that cannot
                     // change the clearance metric this step.
@@ -132,6 +147,7 @@ impl Simulation {
             let head = [xs[0], ys[0]];
             let nav = self.navigation.as_deref();
             let (cx, cy, radius) = (&self.state.x, &self.state.y, &self.radius);
+            let (control, actions) = (self.scenario.control.mode, &self.actions);
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
@@ -183,6 +199,12 @@ impl Simulation {
                         u[0] += lo + (hi - lo) * rng.random::<f64>();
                         u[1] += lo + (hi - lo) * rng.random::<f64>();
                     }
+                    let a = actions[i];
+                    let u = match control {
+                        ControlMode::Apf => u,
+                        ControlMode::ApfAction => [u[0] + a[0], u[1] + a[1]],
+                        ControlMode::Action => a,
+                    };
                     *f = saturate(u, p.f_max);
                     *near = nn;
                 });
@@ -198,6 +220,10 @@ impl Simulation {
         self.observe();
 
         // 4. Integration, each robot on its own (in parallel: no robot reads another's).
+        let resolve = self.scenario.physics.contacts == ContactModel::Resolve;
+        if resolve {
+            self.contacts.remember(&self.state);
+        }
         let s = &mut self.state;
         let (bodies, force, virtual_leader) = (&self.bodies, &self.force, !self.leader_is_body);
         (&mut s.x, &mut s.y, &mut s.vx, &mut s.vy, &mut s.heading, &mut s.speed, &mut s.omega)
@@ -228,6 +254,20 @@ impl Simulation {
                     }
                 }
             });
+        // 5. Contacts: bodies held out of obstacles and apart.
+        if resolve {
+            let scene = contact::Scene {
+                bodies: &self.bodies,
+                radius: &self.radius,
+                grid: &self.world.grid,
+                field: &self.field,
+                nearest: &self.nearest,
+                seen: if use_grid { self.neighbour_reach() } else { f64::INFINITY },
+                first,
+                v_max: p.v_max,
+            };
+            self.contacts.resolve(&mut self.state, &scene);
+        }
         self.steps += 1;
         self.time = self.steps as f64 * p.dt;
         self.tracker.add_wall_time(start.elapsed().as_secs_f64());
@@ -272,12 +312,36 @@ impl Simulation {
             return false;
         }
         let t = &*self.topology;
-        let reach = t.vehicle_reach().max(self.contact_reach + CONTACT_HYSTERESIS);
+        let reach = self.neighbour_reach();
         if !self.neighbours.rebuild(&self.pair_x, &self.pair_y, &t.lanes(), reach) {
             return false;
         }
         let f = followers as u64;
         mode == NeighbourSearch::Grid || self.neighbours.candidates() + GRID_OVERHEAD * f < f * f
+    }
+
+    /// The goal distances and actions of this step, for its rewards.
+    fn remember_for_rewards(&mut self) {
+        let goal = self.scenario.goal.map(|g| g.center);
+        let m = &mut self.memory;
+        for (k, d) in m.goal_distance.iter_mut().enumerate() {
+            let i = k + 1;
+            *d = goal.map_or(0.0, |g| (g[0] - self.pair_x[i]).hypot(g[1] - self.pair_y[i]));
+        }
+        m.actions.copy_from_slice(&self.actions[1..]);
+    }
+
+    /// Bins the followers' centres for the sonar's view of teammates, in cells one sonar
+    /// reach (range, a radius each side) wide; false when it cannot (fewer than two rows).
+    fn bind_bodies_for_sonar(&mut self) -> bool {
+        let r_max = self.radius.iter().copied().fold(0.0, f64::max);
+        let reach = self.sonar.range + 2.0 * r_max;
+        self.bodies_grid.rebuild(&self.state.x, &self.state.y, &[], reach)
+    }
+
+    /// The neighbour grid's reach: the links' and the contacts' (every pair that can touch).
+    fn neighbour_reach(&self) -> f64 {
+        self.topology.vehicle_reach().max(self.contact_reach + CONTACT_HYSTERESIS)
     }
 
     /// HP positions and velocities of the state at t (2.23, 2.24); also the columns the

@@ -50,6 +50,20 @@ impl DistanceField {
     }
 }
 
+impl DistanceField {
+    /// A lower bound (m) on the distance from `q` to any occupied cell square of `grid` (the
+    /// grid this field was built from) or to its edge, at the cost of one lookup: the field
+    /// is to cell centres, and a point and a cell square are each within half a cell
+    /// diagonal of their centres.
+    #[inline]
+    pub fn lower_bound(&self, grid: &OccupancyGrid, q: [f64; 2]) -> f64 {
+        let (lo, hi) = (grid.origin(), grid.upper());
+        let (cx, cy) = grid.cell_of(q);
+        let edge = (q[0] - lo[0]).min(q[1] - lo[1]).min(hi[0] - q[0]).min(hi[1] - q[1]);
+        (self.at(cx, cy) - grid.resolution() * std::f64::consts::SQRT_2).min(edge)
+    }
+}
+
 /// 1-D squared distance transform of sampled function `f` (lower envelope of parabolas).
 fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     let n = f.len();

@@ -176,33 +176,46 @@ impl OccupancyGrid {
     /// The distance is to the cell squares, not their centres; a point inside an
     /// occupied cell (or outside the grid) is at distance 0.
     pub fn distance_within(&self, p: [f64; 2], max: f64) -> Option<f64> {
+        self.nearest_within(p, max).map(|(_, d)| d)
+    }
+
+    /// The nearest point (m) of an occupied cell square or of the grid's edge to `p`, and
+    /// its distance, searching only up to `max` metres; `None` when nothing is that close.
+    /// A point inside an occupied cell (or outside the grid) is its own nearest point.
+    pub fn nearest_within(&self, p: [f64; 2], max: f64) -> Option<([f64; 2], f64)> {
         let h = self.resolution;
         let (ox, oy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
-        let edge = ox.min(oy).min(self.width as f64 * h - ox).min(self.height as f64 * h - oy);
-        let mut best = if edge <= max { edge.max(0.0) } else { f64::INFINITY };
+        let (gw, gh) = (self.width as f64 * h, self.height as f64 * h);
+        // The grid's edge: the nearest of its four sides, as a local point.
+        let sides = [(ox, [0.0, oy]), (oy, [ox, 0.0]), (gw - ox, [gw, oy]), (gh - oy, [ox, gh])];
+        let (edge, edge_point) =
+            sides.into_iter().fold((f64::INFINITY, [ox, oy]), |a, s| if s.0 < a.0 { s } else { a });
+        let (mut best, mut at) = if edge <= max { (edge.max(0.0), edge_point) } else { (f64::INFINITY, [ox, oy]) };
         if best == 0.0 {
-            return Some(0.0);
+            return Some((p, 0.0));
         }
         let reach = best.min(max);
         let (cx0, cy0) = (((ox - reach) / h).floor() as i64, ((oy - reach) / h).floor() as i64);
         let (cx1, cy1) = (((ox + reach) / h).floor() as i64, ((oy + reach) / h).floor() as i64);
         for cy in cy0.max(0)..=cy1.min(self.height as i64 - 1) {
-            let dy = axis_gap(oy, cy as f64 * h, h);
+            let (lo_y, dy) = (cy as f64 * h, axis_gap(oy, cy as f64 * h, h));
             if dy >= best {
                 continue;
             }
             let row = cy as usize * self.width;
             for cx in cx0.max(0)..=cx1.min(self.width as i64 - 1) {
                 if self.occupied[row + cx as usize] {
-                    let dx = axis_gap(ox, cx as f64 * h, h);
+                    let lo_x = cx as f64 * h;
+                    let dx = axis_gap(ox, lo_x, h);
                     let d = (dx * dx + dy * dy).sqrt();
                     if d < best {
                         best = d;
+                        at = [ox.clamp(lo_x, lo_x + h), oy.clamp(lo_y, lo_y + h)];
                     }
                 }
             }
         }
-        (best <= max).then_some(best)
+        (best <= max).then_some(([at[0] + self.origin[0], at[1] + self.origin[1]], best))
     }
 }
 
@@ -277,5 +290,23 @@ mod tests {
         assert!((d - 0.2).abs() < 1e-12);
         assert_eq!(g.distance_within([4.2, 4.7], 1.0), Some(0.0));
         assert_eq!(g.distance_within([3.0, 4.75], 0.5), None);
+    }
+
+    #[test]
+    fn the_nearest_point_lies_on_the_nearest_square_or_edge_at_the_distance() {
+        let g = grid_with(&[(10, 5)]); // square [4, 4.5] x [4.5, 5]
+        let (q, d) = g.nearest_within([3.0, 4.75], 10.0).unwrap();
+        assert_eq!(q, [4.0, 4.75]);
+        assert!((d - 1.0).abs() < 1e-12);
+        let (q, d) = g.nearest_within([5.0, 5.5], 10.0).unwrap();
+        assert_eq!(q, [4.5, 5.0]);
+        assert!((d - 0.5f64.hypot(0.5)).abs() < 1e-12);
+        // Nearer the grid's left edge (x = -1) than the square.
+        let (q, d) = g.nearest_within([-0.8, 4.0], 10.0).unwrap();
+        assert_eq!(q, [-1.0, 4.0]);
+        assert!((d - 0.2).abs() < 1e-12);
+        // Inside the square: its own nearest point.
+        assert_eq!(g.nearest_within([4.2, 4.7], 1.0), Some(([4.2, 4.7], 0.0)));
+        assert_eq!(g.nearest_within([3.0, 4.75], 0.5), None);
     }
 }

@@ -1,0 +1,288 @@
+//! The contact model (`[physics] contacts = "resolve"`): bodies that cannot pass through
+//! obstacles or through each other, as in Stage, ARGoS or Gazebo. The thesis' robots are
+//! points that the potentials keep apart; `"none"` keeps that idealisation.
+//!
+//! After each integration step:
+//!
+//! 1. **Positions.** Overlaps are projected out, a few sweeps of: every overlapping pair of
+//!    discs pushed apart along the line of centres, each body by the other's share of the
+//!    pair's mass (`m_b / (m_a + m_b)` of the depth; holonomic robots are unit masses), then every body overlapping an
+//!    obstacle pushed out along the direction from the nearest obstacle point (the cell
+//!    squares of the occupancy grid, the same geometry as the clearance metric). A body that
+//!    still overlaps an obstacle by more than [`TOLERANCE`] afterwards (pressed in by
+//!    others, or its centre already inside a wall) goes back along its step, from where it
+//!    was at t (clear of the walls), to the last point clear of them, and stops. Overlaps between bodies that the sweeps leave (a jam, a team
+//!    placed overlapping) carry over to the next step's sweeps.
+//! 2. **Velocities** (inelastic). For each pair in contact the approaching part of the
+//!    relative normal velocity is removed by equal and opposite impulses
+//!    (`Δv_a = m_b/(m_a+m_b) w n̂`, `Δv_b = −m_a/(m_a+m_b) w n̂`, `w = (v_b − v_a)·n̂ < 0`),
+//!    and against an obstacle the velocity's component into it. A differential robot keeps
+//!    its non-holonomic constraint: its new velocity is projected back on its heading (the
+//!    wheels take the lateral part), so it never slides sideways; its turn rate is kept. A
+//!    body's speed stays within `sim.v_max`.
+//!
+//! Only bodies that can touch are visited: pairs among the robots whose nearest distance
+//! (measured by the pair pass at t) less this step's motion is within contact reach, and
+//! obstacle checks for the bodies whose distance field bound is within their radius, so a
+//! step without contact costs two passes over the robots. Every sum runs in an order that
+//! depends only on the state: the same bits on any number of threads.
+
+use rayon::prelude::*;
+
+use super::State;
+use super::proximity::PairSearch;
+use super::step::saturate;
+use crate::scenario::RobotKind;
+use crate::vehicle::Body;
+use crate::world::distance::DistanceField;
+use crate::world::grid::OccupancyGrid;
+
+/// The largest overlap (m) a body may keep after the projection; beyond it, it goes back.
+pub const TOLERANCE: f64 = 1e-3;
+
+/// Sweeps of the position projection at most (a step's overlaps are a step's motion deep,
+/// so one or two sweeps usually leave nothing).
+const SWEEPS: usize = 8;
+
+/// An overlap below this (m) is done with: a sweep stops once every overlap is this small.
+const DONE: f64 = 1e-9;
+
+/// Two bodies, or a body and an obstacle, this close beyond touching (m) are in contact for
+/// the velocity pass: the projection leaves them touching up to rounding.
+const TOUCHING: f64 = 1e-7;
+
+/// Robots a rayon task of the per-robot passes takes at least.
+const TASK: usize = 4096;
+
+/// What the contact pass reads besides the state.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Scene<'a> {
+    pub bodies: &'a [Body],
+    pub radius: &'a [f64],
+    pub grid: &'a OccupancyGrid,
+    pub field: &'a DistanceField,
+    /// Each robot's nearest other body at t, HP to HP, from the pair pass (rows ≥ 1).
+    pub nearest: &'a [f64],
+    /// The distance up to which the pair pass saw every body (∞ over all pairs).
+    pub seen: f64,
+    /// The first row with a body (1 under a virtual leader).
+    pub first: usize,
+    /// The speed limit (m/s; 0 = none): a body pushed by another keeps to it.
+    pub v_max: f64,
+}
+
+/// The contact pass's buffers, reused from step to step.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Contacts {
+    prev_x: Vec<f64>,
+    prev_y: Vec<f64>,
+    moved: Vec<f64>,
+    pair_candidates: Vec<usize>,
+    wall_candidates: Vec<usize>,
+    search: PairSearch,
+    push: Vec<[f64; 2]>,
+}
+
+impl Contacts {
+    /// Remembers the centres at t (before integration moves them).
+    pub fn remember(&mut self, s: &State) {
+        self.prev_x.clone_from(&s.x);
+        self.prev_y.clone_from(&s.y);
+    }
+
+    /// Resolves the contacts of the state just integrated (see the module doc).
+    pub fn resolve(&mut self, s: &mut State, scene: &Scene<'_>) {
+        let n = s.x.len();
+        let (first, bodies, radius) = (scene.first, scene.bodies, scene.radius);
+        if n <= first {
+            return;
+        }
+        self.moved.resize(n, 0.0);
+        let (px, py) = (&self.prev_x, &self.prev_y);
+        self.moved.par_iter_mut().enumerate().with_min_len(TASK).for_each(|(i, m)| {
+            *m = (s.x[i] - px[i]).hypot(s.y[i] - py[i]);
+        });
+        let moved_max = self.moved[first..].iter().copied().fold(0.0, f64::max);
+        let r_max = radius[first..].iter().copied().fold(0.0, f64::max);
+        let l_max = bodies[first..].iter().map(|b| b.l).fold(0.0, f64::max);
+        // A robot can touch another after the step only if its centre distance at t (at
+        // least the HP distance less both offsets) less both motions is within reach; the
+        // projection itself moves bodies by at most a step's motion, hence the margin.
+        let moved = &self.moved;
+        self.pair_candidates.clear();
+        self.pair_candidates.extend((1..n).filter(|&i| {
+            let centre = scene.nearest[i].min(scene.seen) - bodies[i].l - l_max;
+            centre - moved[i] - 3.0 * moved_max <= radius[i] + r_max + TOLERANCE
+        }));
+        if first == 0 && !self.pair_candidates.is_empty() {
+            self.pair_candidates.push(0);
+        }
+        self.wall_candidates.clear();
+        self.wall_candidates.par_extend((first..n).into_par_iter().with_min_len(TASK).filter(|&i| {
+            // The projection moves a body by a step's motion at most.
+            scene.field.lower_bound(scene.grid, [s.x[i], s.y[i]]) - 2.0 * moved_max <= radius[i] + TOLERANCE
+        }));
+        if self.pair_candidates.is_empty() && self.wall_candidates.is_empty() {
+            return;
+        }
+        self.push.resize(n, [0.0; 2]);
+        for _ in 0..SWEEPS {
+            let deepest = self.push_apart(s, scene, 2.0 * r_max).max(self.push_out(s, scene));
+            if deepest <= DONE {
+                break;
+            }
+        }
+        self.revert_overlapping(s, scene);
+        self.stop_approaching(s, scene, 2.0 * r_max);
+    }
+
+    /// One sweep over the overlapping pairs (all pushes from the same positions, applied
+    /// together); returns the deepest overlap found.
+    fn push_apart(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) -> f64 {
+        let (bodies, radius) = (scene.bodies, scene.radius);
+        let mut deepest: f64 = 0.0;
+        let found = self.search.search(&self.pair_candidates, &s.x, &s.y, reach);
+        let mut any = false;
+        for p in found {
+            let (a, b) = (p.a as usize, p.b as usize);
+            let depth = radius[a] + radius[b] - p.d;
+            if depth <= DONE {
+                continue;
+            }
+            deepest = deepest.max(depth);
+            let nrm = normal(s, a, b, p.d);
+            let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
+            let (wa, wb) = (mb / (ma + mb), ma / (ma + mb));
+            self.push[a][0] -= wa * depth * nrm[0];
+            self.push[a][1] -= wa * depth * nrm[1];
+            self.push[b][0] += wb * depth * nrm[0];
+            self.push[b][1] += wb * depth * nrm[1];
+            any = true;
+        }
+        if any {
+            for &i in &self.pair_candidates {
+                s.x[i] += self.push[i][0];
+                s.y[i] += self.push[i][1];
+                self.push[i] = [0.0; 2];
+            }
+        }
+        deepest
+    }
+
+    /// One sweep over the bodies near obstacles, each pushed out along the direction from
+    /// its nearest obstacle point; returns the deepest overlap found. A centre inside an
+    /// obstacle has no such direction: it is left to [`Self::revert_overlapping`].
+    fn push_out(&mut self, s: &mut State, scene: &Scene<'_>) -> f64 {
+        let radius = scene.radius;
+        let pushes: Vec<(usize, [f64; 2], f64)> = self
+            .wall_candidates
+            .par_iter()
+            .with_min_len(64)
+            .filter_map(|&i| {
+                let q = [s.x[i], s.y[i]];
+                let (p, d) = scene.grid.nearest_within(q, radius[i])?;
+                let depth = radius[i] - d;
+                (depth > DONE && d > 0.0).then(|| (i, [(q[0] - p[0]) / d * depth, (q[1] - p[1]) / d * depth], depth))
+            })
+            .collect();
+        let mut deepest: f64 = 0.0;
+        for (i, v, depth) in pushes {
+            s.x[i] += v[0];
+            s.y[i] += v[1];
+            deepest = deepest.max(depth);
+        }
+        deepest
+    }
+
+    /// Moves every body that still overlaps an obstacle by more than [`TOLERANCE`] (its
+    /// centre inside one, or pressed in by others) back along its step's displacement, from
+    /// its centre at t (clear of the walls) to the last point clear of them, and stops it.
+    /// Overlaps between bodies that the sweeps left (a jam, a team placed overlapping) are
+    /// not undone: the next steps' sweeps go on with them.
+    fn revert_overlapping(&mut self, s: &mut State, scene: &Scene<'_>) {
+        /// Samples of the way back: at most half a radius apart, up to this many.
+        const SAMPLES: usize = 64;
+        let (grid, radius) = (scene.grid, scene.radius);
+        let clear = |q: [f64; 2], r: f64| grid.nearest_within(q, r).is_none_or(|(_, d)| r - d <= TOLERANCE);
+        for &i in &self.wall_candidates {
+            let (now, r) = ([s.x[i], s.y[i]], radius[i]);
+            if clear(now, r) {
+                continue;
+            }
+            let from = [self.prev_x[i], self.prev_y[i]];
+            let at = |t: f64| [from[0] + t * (now[0] - from[0]), from[1] + t * (now[1] - from[1])];
+            let length = (now[0] - from[0]).hypot(now[1] - from[1]);
+            let samples = ((2.0 * length / r).ceil() as usize).clamp(1, SAMPLES);
+            // The last clear sample before the first blocked one, then bisection between them.
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for k in 1..=samples {
+                let t = k as f64 / samples as f64;
+                if !clear(at(t), r) {
+                    hi = t;
+                    break;
+                }
+                lo = t;
+            }
+            for _ in 0..24 {
+                let mid = 0.5 * (lo + hi);
+                if clear(at(mid), r) { lo = mid } else { hi = mid }
+            }
+            [s.x[i], s.y[i]] = at(lo);
+            (s.vx[i], s.vy[i], s.speed[i]) = (0.0, 0.0, 0.0);
+        }
+    }
+
+    /// The inelastic velocity pass: contact pairs in index order, then obstacle contacts,
+    /// then differential robots back on their headings.
+    fn stop_approaching(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) {
+        let (bodies, radius) = (scene.bodies, scene.radius);
+        let mut touched = Vec::new();
+        for p in self.search.search(&self.pair_candidates, &s.x, &s.y, reach) {
+            let (a, b) = (p.a as usize, p.b as usize);
+            if p.d > radius[a] + radius[b] + TOUCHING {
+                continue;
+            }
+            let nrm = normal(s, a, b, p.d);
+            let w = (s.vx[b] - s.vx[a]) * nrm[0] + (s.vy[b] - s.vy[a]) * nrm[1];
+            if w < 0.0 {
+                let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
+                let (wa, wb) = (mb / (ma + mb) * w, ma / (ma + mb) * w);
+                s.vx[a] += wa * nrm[0];
+                s.vy[a] += wa * nrm[1];
+                s.vx[b] -= wb * nrm[0];
+                s.vy[b] -= wb * nrm[1];
+                touched.extend([a, b]);
+            }
+        }
+        for &i in &self.wall_candidates {
+            let q = [s.x[i], s.y[i]];
+            let Some((p, d)) = scene.grid.nearest_within(q, radius[i] + TOUCHING) else { continue };
+            if d == 0.0 {
+                continue;
+            }
+            let nrm = [(q[0] - p[0]) / d, (q[1] - p[1]) / d];
+            let into = s.vx[i] * nrm[0] + s.vy[i] * nrm[1];
+            if into < 0.0 {
+                s.vx[i] -= into * nrm[0];
+                s.vy[i] -= into * nrm[1];
+                touched.push(i);
+            }
+        }
+        for i in touched {
+            let v = saturate([s.vx[i], s.vy[i]], scene.v_max);
+            (s.vx[i], s.vy[i]) = (v[0], v[1]);
+            if bodies[i].kind == RobotKind::Differential {
+                let (sn, cs) = s.heading[i].sin_cos();
+                let v = s.vx[i] * cs + s.vy[i] * sn;
+                (s.speed[i], s.vx[i], s.vy[i]) = (v, v * cs, v * sn);
+            }
+        }
+    }
+}
+
+/// The unit normal from body a's centre to body b's, `d` apart; coincident centres use the
+/// fixed direction (1, 0), so that they still part.
+#[inline]
+fn normal(s: &State, a: usize, b: usize, d: f64) -> [f64; 2] {
+    if d > 0.0 { [(s.x[b] - s.x[a]) / d, (s.y[b] - s.y[a]) / d] } else { [1.0, 0.0] }
+}
