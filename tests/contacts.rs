@@ -20,7 +20,6 @@ fn load(path: &str, overrides: &[(&str, &str)]) -> Simulation {
 }
 
 /// Brute-force bookkeeping of the contact metrics over a trajectory.
-#[derive(Default)]
 struct Witness {
     min_pair: f64,
     contacts: Vec<(usize, usize)>,
@@ -33,7 +32,13 @@ struct Witness {
 
 impl Witness {
     fn new() -> Self {
-        Self { min_pair: f64::INFINITY, ..Self::default() }
+        Self {
+            min_pair: f64::INFINITY,
+            contacts: Vec::new(),
+            collisions: 0,
+            pair_overlap: f64::NEG_INFINITY,
+            wall_overlap: f64::NEG_INFINITY,
+        }
     }
 
     /// Folds in the state the simulation holds now.
@@ -159,4 +164,29 @@ fn resolved_contacts_are_the_same_on_any_thread_count() {
         })
     };
     assert_eq!(run(1), run(2));
+}
+
+/// Every scenario shipped under worlds/maps/, run as shipped: every follower home, no
+/// collision, a positive clearance; and the metrics agree with the trajectory, every step.
+#[test]
+fn every_shipped_map_scenario_brings_its_team_home_untouched() {
+    let mut names: Vec<PathBuf> = std::fs::read_dir(repo("worlds/maps"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 6, "{names:?}");
+    for path in names {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let mut sim = load(&format!("worlds/maps/{name}"), &[]);
+        let steps = sim.scenario().sim.steps;
+        let w = witness(&mut sim, steps);
+        let m = sim.metrics();
+        assert_eq!(m.arrived, Some(m.n_followers), "{name}: {m:?}");
+        assert_eq!(m.collisions, 0, "{name}: {m:?}");
+        assert!(m.min_obstacle_clearance_m.is_some_and(|c| c > 0.0), "{name}: {m:?}");
+        assert!(w.wall_overlap < 0.0 && w.pair_overlap < 0.0, "{name}: overlaps {} {}", w.wall_overlap, w.pair_overlap);
+        assert_metrics_match(&name, &sim, &w);
+    }
 }
