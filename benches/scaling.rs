@@ -2,7 +2,7 @@
 //! density with short links (d1 = 3·d0), sonar on, for growing teams, and the peak RSS.
 //!
 //! ```text
-//! cargo run --release -p formation-core --example scaling -- [N ...] [--steps K] [--no-sonar]
+//! cargo run --release -p formation-core --example scaling -- [N ...] [--steps K] [--no-sonar] [--contacts none|resolve]
 //! ```
 //!
 //! Default sizes 1 000, 10 000, 100 000, in increasing order (so that the peak RSS printed
@@ -26,7 +26,7 @@ fn peak_rss_kib() -> Option<u64> {
 }
 
 /// The command line's usage, printed on `--help` and on a bad argument.
-const USAGE: &str = "usage: scaling [N ...] [--steps K] [--no-sonar]";
+const USAGE: &str = "usage: scaling [N ...] [--steps K] [--no-sonar] [--contacts none|resolve]";
 
 /// Prints `message` and the usage, and exits with status 2 (bad input).
 fn refuse(message: &str) -> ! {
@@ -38,6 +38,7 @@ fn main() {
     let mut sizes = Vec::new();
     let mut steps = 20usize;
     let mut sonar = true;
+    let mut contacts = "resolve".to_string();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -49,6 +50,7 @@ fn main() {
                 steps = args.next().and_then(|s| s.parse().ok()).unwrap_or_else(|| refuse("--steps takes a count"))
             }
             "--no-sonar" => sonar = false,
+            "--contacts" => contacts = args.next().unwrap_or_else(|| refuse("--contacts takes none or resolve")),
             n => sizes.push(n.parse::<usize>().unwrap_or_else(|_| refuse(&format!("{n:?} is not a robot count")))),
         }
     }
@@ -57,13 +59,17 @@ fn main() {
     }
     let threads = rayon::current_num_threads();
     let on = if sonar { "on" } else { "off" };
-    println!("threads {threads}, {steps} timed steps a size (median), d0 = {PITCH} m, d1 = 3·d0, sonar {on}");
+    println!(
+        "threads {threads}, {steps} timed steps a size (median), d0 = {PITCH} m, d1 = 3·d0, sonar {on}, contacts {contacts}"
+    );
     println!("| N | build (s) | ms / step | ns / robot-step | steps / s | robot-steps / s | peak RSS (MiB) |");
     println!("|---|---|---|---|---|---|---|");
     for n in sizes {
         let t0 = Instant::now();
         let (map, text) = lattice::scenario(n, 3.0 * PITCH, sonar);
-        let s = Scenario::from_toml(&text, "scaling.toml", std::path::Path::new("/"), &[]).expect("valid");
+        let set = [("physics.contacts".to_string(), format!("{contacts:?}"))];
+        let s = Scenario::from_toml(&text, "scaling.toml", std::path::Path::new("/"), &set)
+            .unwrap_or_else(|e| refuse(&e.to_string()));
         let mut sim = Simulation::new(&s).expect("valid team");
         let build = t0.elapsed().as_secs_f64();
         for _ in 0..5 {

@@ -3,7 +3,7 @@
 
 Each world is drawn from primitives in metres (rectangles, discs, polygons), rasterised at
 its resolution (a pixel is an obstacle when its centre is inside a shape), and written as
-an 8-bit RGB PNG with the palette of DESIGN §3. Run from anywhere:
+an 8-bit RGB PNG with the palette of worlds/README.md. Run from anywhere:
 
     python3 worlds/make_worlds.py
 """

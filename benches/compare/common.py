@@ -1,6 +1,6 @@
 """Shared set-up of the side-by-side comparison: the parameters, the team, the world.
 
-One `Params` holds every number of the step (DESIGN §1, the engine's `StepParams`); the
+One `Params` holds every number of the step (docs/ARCHITECTURE.md, the engine's `StepParams`); the
 same object writes the engine's scenario TOML (`scenario_toml`) and feeds the NumPy and
 Numba steps, so the three are built from one source. Standard library and NumPy only.
 """
@@ -28,7 +28,7 @@ class Link:
 
 @dataclasses.dataclass(frozen=True)
 class Params:
-    """The step's numbers; the defaults are the engine's (DESIGN §3) with the bench links."""
+    """The step's numbers; the defaults are the engine's (worlds/README.md) with the bench links."""
 
     dt: float = 0.01
     kappa: float = 2.0

@@ -1,4 +1,4 @@
-"""The engine's step for holonomic followers, in NumPy (DESIGN §1; crates/formation-core
+"""The engine's step for holonomic followers, in NumPy (docs/ARCHITECTURE.md; crates/formation-core
 src/sim/step.rs, sim/pairs.rs, potential.rs).
 
 What it computes, for a robot leader at index 0 and followers 1..n−1, all at their centres:

@@ -6,7 +6,7 @@ A Rust engine (``formation._formation``) under a small Python package::
     sim = formation.Simulation.from_file("worlds/thesis/test08.toml", seed=1)
     sim.step(1000)                 # releases the GIL while stepping
     sim.positions                  # float64 (N, 2), a copy; the leader robot is row 0
-    sim.metrics()                  # dict, the names of DESIGN §3
+    sim.metrics()                  # dict, the names of docs/ARCHITECTURE.md
 
 Errors: ``FormationError`` is the root; ``ScenarioError`` and ``WorldError`` are also
 ``ValueError``; a missing scenario or map file raises ``FileNotFoundError``.

@@ -1,6 +1,6 @@
 """Parameter sweeps: the Cartesian product of a grid of scenario values × seeds, one row a run.
 
-The Python side of ``formation-cli sweep`` (DESIGN §3): the same runs, rows, columns and
+The Python side of ``formation-cli sweep`` (docs/ARCHITECTURE.md): the same runs, rows, columns and
 order, so a study can move between the shell, a notebook and a cluster::
 
     import formation

@@ -1,4 +1,4 @@
-//! `formation-cli`: batch runs of formation scenarios (DESIGN §3, CLI).
+//! `formation-cli`: batch runs of formation scenarios (README.md, docs/ARCHITECTURE.md).
 //!
 //! A thin binary over `formation-core`. Exit codes: 0 success, 1 a failure that is not the
 //! input's fault, 2 bad input (one line naming the file, key or pixel), 130 interrupted.

@@ -1,6 +1,6 @@
 //! `formation-cli sweep`: the Cartesian product of `--set KEY=V1,V2,...` values, each point
 //! replicated over `--seeds K` seeds, one run a core, one CSV (or JSON lines) row a run
-//! (DESIGN §3).
+//! (docs/ARCHITECTURE.md).
 //!
 //! Everything the user typed is checked before the first run: the `--set` syntax, that every
 //! key names a scenario key, and that the scenario (and its world, when it is shared) loads.

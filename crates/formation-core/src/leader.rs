@@ -1,6 +1,6 @@
 //! Leader drivers (thesis 2.3, 4.1): a waypoint path or an operator's velocity command.
 
-/// Distance (m) within which the leader advances to its next waypoint (DESIGN §3).
+/// Distance (m) within which the leader advances to its next waypoint (docs/ARCHITECTURE.md).
 pub const WAYPOINT_REACHED: f64 = 0.5;
 
 /// Produces the leader's commanded velocity `v_cmd` each step.

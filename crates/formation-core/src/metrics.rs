@@ -1,4 +1,4 @@
-//! Run metrics (DESIGN §3): the same names everywhere (CLI JSON, sweep CSV, Python).
+//! Run metrics (docs/ARCHITECTURE.md): the same names everywhere (CLI JSON, sweep CSV, Python).
 
 use serde::Serialize;
 

@@ -85,7 +85,7 @@ impl TrackLog {
 
 /// The clearance condition (3.5): robot i at `q` with repulsion `f_rep` has clearance to
 /// `p` unless `F̂_rep · p̂ ∈ [−1, ξ_max]`, p̂ the unit vector from the robot to p. It holds
-/// when the repulsion is zero (DESIGN §3) or p is at the robot.
+/// when the repulsion is zero (docs/ARCHITECTURE.md) or p is at the robot.
 #[inline]
 pub fn clearance(f_rep: [f64; 2], q: [f64; 2], p: [f64; 2], xi_max: f64) -> bool {
     let fr = f_rep[0].hypot(f_rep[1]);

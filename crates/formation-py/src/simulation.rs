@@ -232,7 +232,7 @@ impl PySimulation {
         self.inner.set_leader_path(path).map_err(|e| errors::to_py(py, e))
     }
 
-    /// The metrics so far, as a dict (DESIGN §3 names); counts are ints, measures floats.
+    /// The metrics so far, as a dict (docs/ARCHITECTURE.md names); counts are ints, measures floats.
     /// Metrics that do not apply (e.g. `arrived` without a `[goal]`) are absent.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);

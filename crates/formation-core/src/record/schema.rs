@@ -220,7 +220,7 @@ pub fn frame_transforms() -> Value {
 pub const COUNT_METRICS: [&str; 7] =
     ["n_robots", "n_followers", "steps", "collisions", "obstacle_contacts", "arrived", "trapped"];
 
-/// `formation.Metrics`: the run's metrics so far (DESIGN §3 names), and the time stamp.
+/// `formation.Metrics`: the run's metrics so far (docs/ARCHITECTURE.md names), and the time stamp.
 pub fn metrics() -> Value {
     let mut props = serde_json::Map::new();
     props.insert("timestamp".into(), time());
@@ -229,7 +229,7 @@ pub fn metrics() -> Value {
     }
     json!({
         "title": "formation.Metrics",
-        "description": "Run metrics so far (DESIGN §3 names); wall_time_s is left out so that a run records the same bytes every time",
+        "description": "Run metrics so far (docs/ARCHITECTURE.md names); wall_time_s is left out so that a run records the same bytes every time",
         "type": "object",
         "properties": props,
         "required": ["timestamp", "steps", "sim_time_s"],

@@ -1,7 +1,7 @@
 //! The fixed palette every figure is drawn with (RGB, 0–255).
 //!
 //! Obstacles black and free space white as in the thesis' bitmaps; the leader red and the
-//! followers green, as in the world palette (DESIGN §3); vehicle–vehicle links blue and
+//! followers green, as in the world palette (docs/ARCHITECTURE.md); vehicle–vehicle links blue and
 //! leader links red. [`ALL`] lists every colour once: its index is the GIF palette index.
 
 /// Free space.

@@ -1,4 +1,4 @@
-//! The scenario file (DESIGN §3): one TOML file, every default the thesis' Test 8 value.
+//! The scenario file (docs/ARCHITECTURE.md): one TOML file, every default the thesis' Test 8 value.
 //!
 //! `*Config` structs mirror the file's tables one to one. Unknown keys are errors;
 //! [`Scenario::validate`] rejects impossible values naming the dotted key. The keys are

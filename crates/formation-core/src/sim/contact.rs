@@ -77,10 +77,13 @@ pub(crate) struct Contacts {
     prev_x: Vec<f64>,
     prev_y: Vec<f64>,
     moved: Vec<f64>,
+    slack: Vec<f64>,
     pair_candidates: Vec<usize>,
     wall_candidates: Vec<usize>,
     search: PairSearch,
     push: Vec<[f64; 2]>,
+    /// The team's largest radius and HP offset, fixed for a simulation.
+    extent: Option<(f64, f64)>,
 }
 
 impl Contacts {
@@ -98,30 +101,47 @@ impl Contacts {
             return;
         }
         self.moved.resize(n, 0.0);
+        self.slack.resize(n, 0.0);
         let (px, py) = (&self.prev_x, &self.prev_y);
-        self.moved.par_iter_mut().enumerate().with_min_len(TASK).for_each(|(i, m)| {
-            *m = (s.x[i] - px[i]).hypot(s.y[i] - py[i]);
+        // One pass: each body's motion, and how far its body is from any obstacle at least.
+        // √(dx² + dy²) rather than hypot: no overflow at a step's motion, several times faster.
+        let moved_max = self.moved[first..]
+            .par_iter_mut()
+            .zip(self.slack[first..].par_iter_mut())
+            .enumerate()
+            .with_min_len(TASK)
+            .map(|(k, (m, slack))| {
+                let i = first + k;
+                let (dx, dy) = (s.x[i] - px[i], s.y[i] - py[i]);
+                *m = (dx * dx + dy * dy).sqrt();
+                *slack = scene.field.lower_bound(scene.grid, [s.x[i], s.y[i]]) - radius[i];
+                *m
+            })
+            .reduce(|| 0.0, f64::max);
+        let (r_max, l_max) = *self.extent.get_or_insert_with(|| {
+            let r = radius[first..].iter().copied().fold(0.0, f64::max);
+            (r, bodies[first..].iter().map(|b| b.l).fold(0.0, f64::max))
         });
-        let moved_max = self.moved[first..].iter().copied().fold(0.0, f64::max);
-        let r_max = radius[first..].iter().copied().fold(0.0, f64::max);
-        let l_max = bodies[first..].iter().map(|b| b.l).fold(0.0, f64::max);
         // A robot can touch another after the step only if its centre distance at t (at
-        // least the HP distance less both offsets) less both motions is within reach; the
-        // projection itself moves bodies by at most a step's motion, hence the margin.
-        let moved = &self.moved;
+        // least the HP distance less both offsets) less both motions is within reach, and an
+        // obstacle only if its slack less its motion is; the projection itself moves bodies by
+        // at most a step's motion, hence the margins.
         self.pair_candidates.clear();
-        self.pair_candidates.extend((1..n).filter(|&i| {
-            let centre = scene.nearest[i].min(scene.seen) - bodies[i].l - l_max;
-            centre - moved[i] - 3.0 * moved_max <= radius[i] + r_max + TOLERANCE
-        }));
+        self.wall_candidates.clear();
+        for i in first..n {
+            if self.slack[i] - 2.0 * moved_max <= TOLERANCE {
+                self.wall_candidates.push(i);
+            }
+            if i > 0 {
+                let centre = scene.nearest[i].min(scene.seen) - bodies[i].l - l_max;
+                if centre - self.moved[i] - 3.0 * moved_max <= radius[i] + r_max + TOLERANCE {
+                    self.pair_candidates.push(i);
+                }
+            }
+        }
         if first == 0 && !self.pair_candidates.is_empty() {
             self.pair_candidates.push(0);
         }
-        self.wall_candidates.clear();
-        self.wall_candidates.par_extend((first..n).into_par_iter().with_min_len(TASK).filter(|&i| {
-            // The projection moves a body by a step's motion at most.
-            scene.field.lower_bound(scene.grid, [s.x[i], s.y[i]]) - 2.0 * moved_max <= radius[i] + TOLERANCE
-        }));
         if self.pair_candidates.is_empty() && self.wall_candidates.is_empty() {
             return;
         }

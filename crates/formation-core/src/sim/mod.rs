@@ -2,7 +2,7 @@
 //! the state at t and writes t + dt.
 //!
 //! Body 0 is always the leader (a robot, or a virtual point with no body); followers are
-//! 1..n. Public accessors hide a virtual leader from the body arrays, as DESIGN §3 asks.
+//! 1..n. Public accessors hide a virtual leader from the body arrays (docs/ARCHITECTURE.md).
 
 mod build;
 mod contact;

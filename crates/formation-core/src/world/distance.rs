@@ -58,9 +58,14 @@ impl DistanceField {
     #[inline]
     pub fn lower_bound(&self, grid: &OccupancyGrid, q: [f64; 2]) -> f64 {
         let (lo, hi) = (grid.origin(), grid.upper());
-        let (cx, cy) = grid.cell_of(q);
         let edge = (q[0] - lo[0]).min(q[1] - lo[1]).min(hi[0] - q[0]).min(hi[1] - q[1]);
-        (self.at(cx, cy) - grid.resolution() * std::f64::consts::SQRT_2).min(edge)
+        if !(edge > 0.0) {
+            return edge.min(0.0); // on or past the edge (NaN too)
+        }
+        // Inside the grid the local coordinates are positive: truncation is the floor.
+        let h = grid.resolution();
+        let (cx, cy) = (((q[0] - lo[0]) / h) as i64, ((q[1] - lo[1]) / h) as i64);
+        (self.at(cx, cy) - h * std::f64::consts::SQRT_2).min(edge)
     }
 }
 
