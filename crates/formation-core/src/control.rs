@@ -227,7 +227,7 @@ impl Simulation {
                     .filter(|&j| j != body)
                     .filter(|&j| (centres[j][0] - c[0]).hypot(centres[j][1] - c[1]) < radii[j] + radii[body])
                     .count() as f64;
-                let in_wall = f64::from(u8::from(self.world().clearance(c) < radii[body]));
+                let in_wall = f64::from(u8::from(self.body_in_obstacle(i + 1)));
                 let a = prev.actions[i];
                 -w.formation * error + w.progress * progress
                     - w.collision * overlaps

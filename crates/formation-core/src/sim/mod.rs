@@ -273,6 +273,12 @@ impl Simulation {
         Ok(())
     }
 
+    /// Whether the body in row `row` (of the full state, leader at 0) overlaps an obstacle:
+    /// the distance field's bound first, the exact clearance only near one.
+    pub(crate) fn body_in_obstacle(&self, row: usize) -> bool {
+        let (q, r) = ([self.state.x[row], self.state.y[row]], self.radius[row]);
+        self.field.lower_bound(&self.world.grid, q) < r && self.world.clearance(q) < r
+    }
     /// Stores validated actions (one a follower) for the next steps.
     pub(crate) fn store_actions(&mut self, actions: &[[f64; 2]]) {
         self.actions[1..].copy_from_slice(actions);
