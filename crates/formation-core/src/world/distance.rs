@@ -59,8 +59,8 @@ impl DistanceField {
     pub fn lower_bound(&self, grid: &OccupancyGrid, q: [f64; 2]) -> f64 {
         let (lo, hi) = (grid.origin(), grid.upper());
         let edge = (q[0] - lo[0]).min(q[1] - lo[1]).min(hi[0] - q[0]).min(hi[1] - q[1]);
-        if !(edge > 0.0) {
-            return edge.min(0.0); // on or past the edge (NaN too)
+        if edge.is_nan() || edge <= 0.0 {
+            return edge.min(0.0); // on or past the edge (NaN too: min ignores it)
         }
         // Inside the grid the local coordinates are positive: truncation is the floor.
         let h = grid.resolution();
