@@ -509,9 +509,12 @@ pub struct TrackingConfig {
     pub log_spacing: f64,
     /// ξ_max of (3.5), v1 and los.
     pub xi_max: f64,
-    /// ξ_max1, v2 searching.
+    /// ξ_max1 of Algorithm 4 (v2): the clearance condition while rolling up the log toward
+    /// the leader, as the pseudo-code uses it (the prose beside it pairs the two the other
+    /// way round; the pseudo-code is followed).
     pub xi_max1: f64,
-    /// ξ_max2, v2 rolling up.
+    /// ξ_max2 of Algorithm 4 (v2): the condition while rolling back down to a point that
+    /// verifies it.
     pub xi_max2: f64,
     /// Leader-link gain factor while tracking a logged point.
     pub gain: f64,
