@@ -102,6 +102,38 @@ def test_vec_errors():
             v.step(a)
 
 
+def test_actions_are_refused_under_the_plain_law_and_nothing_moves():
+    v = formation.VecSimulation(str(TEST08), 2, overrides={"sim.steps": 50})
+    with pytest.raises(ValueError, match="control.mode"):
+        v.step(np.zeros((2, v.n_followers, 2)))
+    sim = formation.Simulation.from_file(TEST08)
+    with pytest.raises(ValueError, match="control.mode"):
+        sim.set_actions(np.zeros((sim.n_followers, 2)))
+    assert sim.steps_taken == 0
+
+
+def test_simulation_actions_observations_and_rewards():
+    sim = formation.Simulation.from_file(TEST08, overrides={"control.mode": "action", "sim.f_max": 0.0, "sim.v_max": 0.0})
+    n = sim.n_followers
+    with pytest.raises(ValueError, match=r"actions.*\(4, 2\)"):
+        sim.set_actions(np.zeros((n + 1, 2)))
+    bad = np.zeros((n, 2))
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"\[2, 1\]"):
+        sim.set_actions(bad)
+    a = np.tile([0.5, -0.25], (n, 1))
+    sim.set_actions(a)
+    sim.step(10)
+    # q̈ = a exactly for holonomic followers under mode "action": v = n a dt.
+    np.testing.assert_allclose(sim.velocities[1:], 10 * 0.01 * a, rtol=0, atol=1e-12)
+    obs = sim.observation()
+    assert obs.shape == (n, len(sim.observation_names)) and np.isfinite(obs).all()
+    col = sim.observation_names.index("leader_dx")
+    np.testing.assert_array_equal(obs[:, col], sim.leader_position[0] - sim.hp_positions[1:, 0])
+    r = sim.rewards()
+    assert r.shape == (n,) and np.isfinite(r).all()
+
+
 def test_vec_seeds():
     rng = np.random.default_rng(0)
     actions = [rng.uniform(-5, 5, (2, 4, 2)) for _ in range(30)]
