@@ -152,9 +152,10 @@ impl Points {
     fn nearest(&self, i: usize, k: usize, out: &mut Vec<(f64, usize)>) {
         out.clear();
         let qi = self.q[i];
-        out.extend(
-            self.q.iter().enumerate().filter(|&(j, _)| j != i).map(|(j, q)| ((q[0] - qi[0]).hypot(q[1] - qi[1]), j)),
-        );
+        out.extend(self.q.iter().enumerate().filter(|&(j, _)| j != i).map(|(j, q)| {
+            let (dx, dy) = (q[0] - qi[0], q[1] - qi[1]);
+            ((dx * dx + dy * dy).sqrt(), j)
+        }));
         let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
         if out.len() > k {
             out.select_nth_unstable_by(k, by);

@@ -47,10 +47,11 @@ impl Sums {
     /// The columns start about 1 KiB apart modulo 4 KiB, so that a load from one never
     /// looks to the CPU's store-to-load check (the address's low 12 bits) like a store to
     /// another ("4K aliasing"); on the Xeon of `benches/README.md` the spacing measured
-    /// within noise, and it costs nothing.
+    /// within noise. Blocks under 512 entries are packed instead: zeroing the spacing
+    /// (15 KiB a step) was most of a five-robot team's step. The layout changes no sum.
     fn reset(&mut self, n: usize) {
         self.n = n;
-        self.stride = n.next_multiple_of(512) + 136;
+        self.stride = if n < 512 { n.next_multiple_of(8) } else { n.next_multiple_of(512) + 136 };
         self.data.clear();
         self.data.resize(2 * self.stride, 0.0);
         self.data.resize(3 * self.stride, f64::INFINITY);
