@@ -192,3 +192,14 @@ fn batched_environments_are_deterministic_and_reset_themselves() {
     assert_eq!(v.step(&[[0.0; 2]; 6]).unwrap().episode_steps, vec![2, 2], "a refused step moved something");
     assert!(VecEnv::new(sim(&extra), 0, 0).unwrap_err().to_string().contains("n_envs"));
 }
+
+/// A batch of environments whose team is the leader alone still steps (no follower, no
+/// action rows).
+#[test]
+fn a_batch_without_followers_steps() {
+    let extra =
+        "[team]\nleader = [30.0, 30.0]\nfollowers = 0\n[leader]\npath = [[50.0, 30.0]]\n[control]\nmode = \"action\"";
+    let mut v = VecEnv::new(sim(extra), 3, 0).unwrap();
+    assert_eq!(v.step(&[]).unwrap().episode_steps, vec![1; 3]);
+    assert!(v.step(&[[0.0; 2]]).unwrap_err().to_string().contains("got 1"));
+}

@@ -213,10 +213,12 @@ impl Simulation {
                 let q = pts.q[i];
                 let mut error = ((pts.leader[0] - q[0]).hypot(pts.leader[1] - q[1]) - leader_link.d0).abs();
                 pts.nearest(i, sc.observation.neighbours, &mut near);
-                let links: Vec<f64> =
-                    near.iter().filter(|n| n.0 <= vehicle.cutoff()).map(|n| (n.0 - vehicle.d0).abs()).collect();
-                if !links.is_empty() {
-                    error += links.iter().sum::<f64>() / links.len() as f64;
+                let (sum, links) = near
+                    .iter()
+                    .filter(|n| n.0 <= vehicle.cutoff())
+                    .fold((0.0, 0u32), |(s, k), n| (s + (n.0 - vehicle.d0).abs(), k + 1));
+                if links > 0 {
+                    error += sum / f64::from(links);
                 }
                 let progress = sc.goal.map_or(0.0, |g| {
                     let now = (g.center[0] - q[0]).hypot(g.center[1] - q[1]);
@@ -388,10 +390,11 @@ impl VecEnv {
             .envs
             .par_iter_mut()
             .zip(self.episodes.par_iter_mut())
-            .zip(actions.par_chunks(nf.max(1)))
             .enumerate()
-            .map(|(k, ((sim, episode), a))| {
-                sim.set_actions(a).expect("actions checked above");
+            .map(|(k, (sim, episode))| {
+                // Checked above for the whole batch (mode, count, finite values); indexed
+                // rather than chunked so that a team without followers still steps.
+                sim.store_actions(&actions[k * nf..(k + 1) * nf]);
                 sim.step();
                 let (obs, rewards) = (sim.observations().data, sim.rewards());
                 let (terminated, truncated) = sim.episode_end();
