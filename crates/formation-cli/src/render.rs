@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use formation_core::Simulation;
 use formation_core::record::Recording;
-use formation_core::render::{Frame, GifEncoder, Map, Renderer, Scene, Tracks, encode_png};
+use formation_core::render::{Frame, GifEncoder, LinkKind, Map, Renderer, Scene, Tracks, encode_png};
 
 use crate::output::write_atomic;
 use crate::{Failure, interrupted};
@@ -85,7 +85,8 @@ impl<'a> Figures<'a> {
             return Ok(None);
         }
         let map = Map::from_world(sim.world());
-        let renderer = Renderer::new(&map, &Frame::with_width(args.png_width));
+        let tracking = sim.scenario().tracking.mode != formation_core::scenario::TrackingMode::Off;
+        let renderer = Renderer::new(&map, &Frame { tracking, ..Frame::with_width(args.png_width) });
         let gif = match &args.gif {
             Some(_) => {
                 let (w, h) = renderer.size();
@@ -149,7 +150,9 @@ pub fn render(args: &RenderArgs) -> Result<(), Failure> {
         Failure::Input(format!("{}: no /world grid: not a formation recording", args.recording.display()))
     })?;
     let width = args.figures.png_width;
-    let renderer = Renderer::new(map, &Frame::with_width(width));
+    let tracking =
+        rec.frames.iter().flat_map(|f| &f.links).any(|l| matches!(l.kind, LinkKind::Tracking | LinkKind::Broken));
+    let renderer = Renderer::new(map, &Frame { tracking, ..Frame::with_width(width) });
     let mut tracks = tracks_for(map, width);
     let mut gif = match &args.figures.gif {
         Some(_) => {

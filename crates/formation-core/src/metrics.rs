@@ -58,6 +58,11 @@ pub struct Metrics {
     /// absent without differential robots. Measures the HP oscillations of Figure 5.14.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub heading_rate_rms_radps: Option<f64>,
+    /// How much of the followers' holonomic-point tracks is back-and-forth (Figures
+    /// 5.13–5.15): `1 − L_s / L`, L the summed length of the HP tracks and L_s that of the
+    /// same tracks smoothed by a first-order low-pass of time constant `metrics.oscillation_tau`
+    /// ([`OscillationMeter`]). 0 for motion at constant velocity; in [0, 1]; 0 when nothing moved.
+    pub oscillation_index: f64,
     /// Mean time (s) a follower spent tracking a logged point instead of the leader (3.3).
     pub tracking_time_s: f64,
     /// Times a follower switched between the leader and a logged point, either way.
@@ -72,7 +77,7 @@ pub struct Metrics {
 
 impl Metrics {
     /// The metric names in their fixed order (the sweep CSV's columns).
-    pub const NAMES: [&'static str; 19] = [
+    pub const NAMES: [&'static str; 20] = [
         "n_robots",
         "n_followers",
         "steps",
@@ -88,6 +93,7 @@ impl Metrics {
         "trapped",
         "max_speed_mps",
         "heading_rate_rms_radps",
+        "oscillation_index",
         "tracking_time_s",
         "cap_switches",
         "broken_links_max",
@@ -113,11 +119,119 @@ impl Metrics {
             Some(Int(self.trapped)),
             Some(Float(self.max_speed_mps)),
             self.heading_rate_rms_radps.map(Float),
+            Some(Float(self.oscillation_index)),
             Some(Float(self.tracking_time_s)),
             Some(Int(self.cap_switches)),
             Some(Int(self.broken_links_max)),
             self.min_intergroup_distance_m.map(Float),
         ];
         Self::NAMES.iter().zip(all).filter_map(|(n, v)| v.map(|v| (*n, v))).collect()
+    }
+}
+
+/// One robot's track and its low-passed twin, the sums behind `oscillation_index`.
+///
+/// Each observation moves the smoothed point `s` toward the track point `p` by
+/// `α = 1 − e^{−Δt/τ}` (an exact first-order filter for a track held over each step), and
+/// adds both steps' lengths. The smoothed velocity is a weighted mean of past velocities with
+/// weights summing to at most 1, so `L_s ≤ L`: a track at constant velocity keeps its length
+/// (`L_s = L`), and a wiggle of angular frequency ω ≫ 1/τ about a straight line loses
+/// its lateral part, its amplitude scaled by `1/√(1 + (ωτ)²)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OscillationMeter {
+    last: [f64; 2],
+    smooth: [f64; 2],
+    /// Length of the track so far (m).
+    pub length: f64,
+    /// Length of the smoothed track so far (m).
+    pub smooth_length: f64,
+}
+
+impl OscillationMeter {
+    /// A track starting at `p`, smoothed point included.
+    pub fn new(p: [f64; 2]) -> Self {
+        Self { last: p, smooth: p, length: 0.0, smooth_length: 0.0 }
+    }
+
+    /// The filter's gain for a step of `dt` with time constant `tau`.
+    pub fn gain(dt: f64, tau: f64) -> f64 {
+        -(-dt / tau).exp_m1()
+    }
+
+    /// Extends the track to `p` with the filter gain `alpha` ([`Self::gain`]).
+    #[inline]
+    pub fn observe(&mut self, p: [f64; 2], alpha: f64) {
+        let step = [alpha * (p[0] - self.smooth[0]), alpha * (p[1] - self.smooth[1])];
+        self.smooth = [self.smooth[0] + step[0], self.smooth[1] + step[1]];
+        self.smooth_length += step[0].hypot(step[1]);
+        self.length += (p[0] - self.last[0]).hypot(p[1] - self.last[1]);
+        self.last = p;
+    }
+
+    /// `1 − L_s / L` of summed lengths; 0 for a track that has not moved.
+    pub fn index(length: f64, smooth_length: f64) -> f64 {
+        if length > 0.0 { 1.0 - smooth_length / length } else { 0.0 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs a track sampled every `dt` for `t_end` seconds through a meter.
+    fn meter(track: impl Fn(f64) -> [f64; 2], dt: f64, t_end: f64, tau: f64) -> OscillationMeter {
+        let mut m = OscillationMeter::new(track(0.0));
+        let alpha = OscillationMeter::gain(dt, tau);
+        for k in 1..=(t_end / dt).round() as u64 {
+            m.observe(track(k as f64 * dt), alpha);
+        }
+        m
+    }
+
+    #[test]
+    fn constant_velocity_and_rest_do_not_oscillate() {
+        let m = meter(|t| [1.0 + 0.8 * t, 2.0 - 0.6 * t], 0.01, 30.0, 1.0);
+        assert!((m.length - 30.0).abs() < 1e-9, "{}", m.length);
+        // The smoothed point starts at rest and catches up: only that transient is lost.
+        assert!(OscillationMeter::index(m.length, m.smooth_length) < 1.5 / 30.0);
+        let m = meter(|_| [3.0, 4.0], 0.01, 10.0, 1.0);
+        assert_eq!(OscillationMeter::index(m.length, m.smooth_length), 0.0);
+    }
+
+    /// A sinusoidal wiggle y = A sin ωt on a straight run x = vt: after the transient the
+    /// smoothed track is the same run with the wiggle scaled by 1/√(1 + (ωτ)²), so over whole
+    /// periods L_s / L is the ratio of ∫√(v² + (A'ω cos ωt)²) dt to ∫√(v² + (Aω cos ωt)²) dt.
+    #[test]
+    fn a_wiggle_loses_its_lateral_part() {
+        let (v, a, w, tau, dt) = (1.0, 0.3, 2.0 * std::f64::consts::PI, 1.0, 1e-3);
+        let scaled = a / (1.0 + (w * tau).powi(2)).sqrt();
+        let length = |amp: f64| {
+            let n = 100_000;
+            (0..n)
+                .map(|k| (v * v + (amp * w * (k as f64 / n as f64 * 2.0 * std::f64::consts::PI).cos()).powi(2)).sqrt())
+                .sum::<f64>()
+                / n as f64
+        };
+        let expected = 1.0 - length(scaled) / length(a);
+        // 10 τ of transient, then 20 whole periods measured as differences.
+        let track = |t: f64| [v * t, a * (w * t).sin()];
+        let (warm, full) = (meter(track, dt, 10.0, tau), meter(track, dt, 30.0, tau));
+        let got = OscillationMeter::index(full.length - warm.length, full.smooth_length - warm.smooth_length);
+        assert!((got - expected).abs() < 2e-3, "index {got}, analytic {expected}");
+        assert!(got > 0.25, "a 0.3 m wiggle a metre should count: {got}");
+        // In place (v = 0) the ratio is the amplitude ratio.
+        let m = meter(|t| [0.0, a * (w * t).sin()], dt, 30.0, tau);
+        let in_place = OscillationMeter::index(m.length, m.smooth_length);
+        assert!((in_place - (1.0 - scaled / a)).abs() < 5e-3, "{in_place}");
+    }
+
+    #[test]
+    fn the_index_is_step_size_independent() {
+        let track = |t: f64| [t, 0.2 * (3.0 * t).sin()];
+        let m = |dt| {
+            let m = meter(track, dt, 20.0, 0.5);
+            OscillationMeter::index(m.length, m.smooth_length)
+        };
+        assert!((m(0.01) - m(0.001)).abs() < 2e-3, "{} vs {}", m(0.01), m(0.001));
     }
 }

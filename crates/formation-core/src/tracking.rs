@@ -8,7 +8,7 @@
 //! stays on the same point while newer samples arrive.
 
 use crate::potential::repulsion_magnitude;
-use crate::scenario::{TrackingConfig, TrackingMode};
+use crate::scenario::{TrackingConfig, TrackingFallback, TrackingMode};
 use crate::sonar::Repulsion;
 use crate::world::distance::DistanceField;
 use crate::world::grid::OccupancyGrid;
@@ -132,57 +132,59 @@ pub struct Probe<'a> {
 /// Per-robot tracking state: the CAP's sample id, `None` when following the leader.
 pub type Cap = Option<u64>;
 
-/// Updates robot's `cap` for this step and returns the attraction point and whether it
-/// is a logged point (tracking: leader link with d0 = 0 and a larger gain).
+/// A follower's attraction for this step (3.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attraction {
+    /// The point it is drawn to: the leader's position or a logged one.
+    pub point: [f64; 2],
+    /// Whether the leader link's parameters are rearranged for tracking (d0 = 0, ξ × gain):
+    /// a logged point with clearance, or the oldest one under `TrackingFallback::TrackOldest`.
+    pub rearranged: bool,
+}
+
+/// Updates robot's `cap` for this step and returns its attraction.
+///
+/// When no point has clearance, v1 and v2 end their search at the oldest point (Algorithm
+/// 1's loop runs to `endOf(Q_LOG)`); `cfg.fallback` says whether that point is tracked with
+/// the rearranged parameters. `los` always tracks it.
 pub fn attraction_point(
     cfg: &TrackingConfig,
     log: &TrackLog,
     head: [f64; 2],
     probe: &Probe<'_>,
     cap: &mut Cap,
-) -> ([f64; 2], bool) {
+) -> Attraction {
     let n = log.len();
-    let k = match cfg.mode {
-        TrackingMode::Off => 0,
+    let clear = |k: usize, xi_max: f64| clearance(probe.f_rep, probe.q, log.point(head, k), xi_max);
+    let found = match cfg.mode {
+        TrackingMode::Off => Some(0),
         // Algorithm 1: from the leader's current position back, the first point with clearance.
-        TrackingMode::V1 => {
-            (0..=n).find(|&k| clearance(probe.f_rep, probe.q, log.point(head, k), cfg.xi_max)).unwrap_or(n)
-        }
+        TrackingMode::V1 => (0..=n).find(|&k| clear(k, cfg.xi_max)),
         // Algorithm 4: from the CAP, roll up toward the leader while clearance holds
         // (ξ_max1), then back down to the first point with clearance (ξ_max2).
         TrackingMode::V2 => {
             let mut k = cap.map_or(0, |id| log.position_of(id));
-            while k != 0 && clearance(probe.f_rep, probe.q, log.point(head, k), cfg.xi_max1) {
+            while k != 0 && clear(k, cfg.xi_max1) {
                 k -= 1;
             }
-            while k < n && !clearance(probe.f_rep, probe.q, log.point(head, k), cfg.xi_max2) {
-                k += 1;
-            }
-            k
+            (k..=n).find(|&k| clear(k, cfg.xi_max2))
         }
         // Line of sight: the newest point the robot can see, in strides of about one cell
         // so that the search costs O(path length / cell), not O(samples).
         TrackingMode::Los => {
             let visible = |k: usize| line_of_sight(probe.grid, probe.field, probe.q, log.point(head, k), probe.radius);
             if visible(0) {
-                0
+                Some(0)
             } else {
                 let stride = los_stride(log, probe.grid.resolution());
-                let mut k = 1;
-                loop {
-                    if k >= n {
-                        break n;
-                    }
-                    if visible(k) {
-                        break k;
-                    }
-                    k += stride;
-                }
+                Some((1..n).step_by(stride).find(|&k| visible(k)).unwrap_or(n))
             }
         }
     };
+    let k = found.unwrap_or(n);
     *cap = (k > 0).then(|| log.id_of(k));
-    (log.point(head, k), k > 0)
+    let rearranged = k > 0 && (found.is_some() || cfg.fallback == TrackingFallback::TrackOldest);
+    Attraction { point: log.point(head, k), rearranged }
 }
 
 /// Samples to skip between line-of-sight tests: about one grid cell of leader travel.
@@ -388,11 +390,11 @@ mod thesis_failures {
         let head = [10.0, 10.0];
         let probe = Probe { q: [0.0, 0.0], f_rep: [-3.0, 0.0], radius: 0.25, grid: &grid, field: &field };
         let mut cap = None;
-        let (p, on_log) = attraction_point(&cfg(TrackingMode::V1), &log, head, &probe, &mut cap);
-        assert_eq!((p, on_log), (head, false), "v1 should be fooled into following the leader");
+        let a = attraction_point(&cfg(TrackingMode::V1), &log, head, &probe, &mut cap);
+        assert_eq!((a.point, a.rearranged), (head, false), "v1 should be fooled into following the leader");
         assert!(!line_of_sight(&grid, &field, probe.q, head, 0.25), "the wall does block the leader");
-        let (p, on_log) = attraction_point(&cfg(TrackingMode::Los), &log, head, &probe, &mut cap);
-        assert_eq!((p, on_log), ([2.0, 10.0], true));
+        let a = attraction_point(&cfg(TrackingMode::Los), &log, head, &probe, &mut cap);
+        assert_eq!((a.point, a.rearranged), ([2.0, 10.0], true));
     }
 
     /// Section 5.2.2, step 4–6: once the CAP has pulled the robot off the wall the repulsion
@@ -406,11 +408,11 @@ mod thesis_failures {
         // The robot is tracking sample (2, 10) and has moved off the wall: no repulsion.
         let probe = Probe { q: [0.5, 2.0], f_rep: [0.0, 0.0], radius: 0.25, grid: &grid, field: &field };
         let mut cap = Some(log.id_of(3));
-        let (p, on_log) = attraction_point(&cfg(TrackingMode::V2), &log, head, &probe, &mut cap);
-        assert_eq!((p, on_log, cap), (head, false, None), "v2 should give up the log");
+        let a = attraction_point(&cfg(TrackingMode::V2), &log, head, &probe, &mut cap);
+        assert_eq!((a.point, a.rearranged, cap), (head, false, None), "v2 should give up the log");
         let mut cap = Some(log.id_of(3));
-        let (p, on_log) = attraction_point(&cfg(TrackingMode::Los), &log, head, &probe, &mut cap);
-        assert!(on_log && p[0] <= 2.0, "los should stay on a visible logged point, got {p:?}");
+        let a = attraction_point(&cfg(TrackingMode::Los), &log, head, &probe, &mut cap);
+        assert!(a.rearranged && a.point[0] <= 2.0, "los should stay on a visible logged point, got {a:?}");
     }
 
     /// Algorithm 4 rolls up toward the leader while clearance holds (ξ_max1) and stops at
@@ -423,8 +425,29 @@ mod thesis_failures {
         // Pushed west by the wall: points east are behind it.
         let probe = Probe { q: [0.0, 4.0], f_rep: [-3.0, 0.0], radius: 0.25, grid: &grid, field: &field };
         let mut cap = Some(log.id_of(4)); // (0, 10), straight up: clear
-        let (p, on_log) = attraction_point(&cfg(TrackingMode::V2), &log, head, &probe, &mut cap);
+        let a = attraction_point(&cfg(TrackingMode::V2), &log, head, &probe, &mut cap);
         // (2, 10): cos = −0.32 > −0.4 passes ξ_max2; (6, 10): cos = −0.71 fails it.
-        assert_eq!((p, on_log), ([2.0, 10.0], true));
+        assert_eq!((a.point, a.rearranged), ([2.0, 10.0], true));
+    }
+
+    /// Algorithm 1 with no point in clearance: every logged point lies behind the wall from
+    /// a robot pushed straight west, so the loop runs to the oldest point and, as written,
+    /// never calls `modifySimulationParameters`; `TrackOldest` tracks that point instead.
+    #[test]
+    fn no_clearance_anywhere_falls_back_to_the_oldest_point() {
+        let mut log = TrackLog::new(100, 0.0);
+        for p in [[6.0, 0.0], [8.0, 1.0], [10.0, 2.0]] {
+            log.push(p);
+        }
+        let (grid, field) = walled();
+        let probe = Probe { q: [0.0, 0.0], f_rep: [-3.0, 0.0], radius: 0.25, grid: &grid, field: &field };
+        for mode in [TrackingMode::V1, TrackingMode::V2] {
+            let (mut cap, oldest) = (None, [6.0, 0.0]);
+            let a = attraction_point(&cfg(mode), &log, [12.0, 2.0], &probe, &mut cap);
+            assert_eq!((a.point, a.rearranged, cap), (oldest, false, Some(log.id_of(3))), "{mode:?}");
+            let track = TrackingConfig { fallback: TrackingFallback::TrackOldest, ..cfg(mode) };
+            let a = attraction_point(&track, &log, [12.0, 2.0], &probe, &mut None);
+            assert_eq!((a.point, a.rearranged), (oldest, true), "{mode:?}");
+        }
     }
 }

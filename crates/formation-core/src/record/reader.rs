@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use super::message::{Grid, LinePrimitive, SceneUpdate};
 use super::writer::GRID_FIELDS;
 use super::{METADATA, base64, topic};
-use crate::render::{Disc, Link, LinkKind, Map, MapCell, Scene};
+use crate::render::{Disc, Link, Map, MapCell, Scene};
 use crate::scenario::Scenario;
 
 /// A recording read back: its metadata, the world and one [`Scene`] per recorded state.
@@ -100,9 +100,7 @@ impl Recording {
                                 continue;
                             };
                             if topic == topic::LINKS {
-                                for (id, kind) in
-                                    [("links/leader", LinkKind::Leader), ("links/vehicle", LinkKind::Vehicle)]
-                                {
+                                for &(id, kind, ..) in &super::writer::LINK_ENTITIES {
                                     let ends: Vec<[f64; 2]> = entity_lines(&update, id).flat_map(points).collect();
                                     scene.links.extend(ends.chunks_exact(2).map(|p| Link { a: p[0], b: p[1], kind }));
                                 }

@@ -311,16 +311,23 @@ pub fn leader_path(scene: &Scene, t: Time) -> SceneUpdate {
     update(vec![e])
 }
 
-/// `/links`: the active links, vehicle–vehicle and vehicle–leader, as two line lists.
+/// The entity of each link kind on `/links`, with its height and colour.
+pub const LINK_ENTITIES: [(&str, LinkKind, f64, [u8; 3]); 4] = [
+    ("links/leader", LinkKind::Leader, 0.11, pal::LEADER_LINK),
+    ("links/tracking", LinkKind::Tracking, 0.12, pal::TRACKING_LINK),
+    ("links/vehicle", LinkKind::Vehicle, 0.1, pal::LINK),
+    ("links/broken", LinkKind::Broken, 0.1, pal::BROKEN_LINK),
+];
+
+/// `/links`: the links as one line list a kind ([`LINK_ENTITIES`]).
 pub fn links(scene: &Scene, t: Time) -> SceneUpdate {
-    let mut vehicle = SceneEntity::new("links/vehicle", t);
-    let mut leader = SceneEntity::new("links/leader", t);
-    let ends = |k: LinkKind| -> Vec<[f64; 2]> {
-        scene.links.iter().filter(|l| l.kind == k).flat_map(|l| [l.a, l.b]).collect()
-    };
-    vehicle.lines.push(line(LINE_LIST, &ends(LinkKind::Vehicle), 0.1, 2.0, pal::LINK));
-    leader.lines.push(line(LINE_LIST, &ends(LinkKind::Leader), 0.11, 2.0, pal::LEADER_LINK));
-    update(vec![vehicle, leader])
+    let entities = LINK_ENTITIES.iter().map(|&(id, kind, z, colour)| {
+        let mut e = SceneEntity::new(id, t);
+        let ends: Vec<[f64; 2]> = scene.links.iter().filter(|l| l.kind == kind).flat_map(|l| [l.a, l.b]).collect();
+        e.lines.push(line(LINE_LIST, &ends, z, 2.0, colour));
+        e
+    });
+    update(entities.collect())
 }
 
 /// `/sonar`: the sonar rays with an echo, as one line list.

@@ -30,6 +30,10 @@ pub struct Frame {
     pub unknown_grey: bool,
     /// The legend strip: items, time, scale bar. Default on.
     pub legend: bool,
+    /// Legend entries for the track log's links: a follower's link to the logged point it
+    /// tracks, and vehicle links dropped by link breaking (drawn whenever a scene has them).
+    /// Default off.
+    pub tracking: bool,
 }
 
 impl Default for Frame {
@@ -43,6 +47,7 @@ impl Default for Frame {
             goal: true,
             unknown_grey: true,
             legend: true,
+            tracking: false,
         }
     }
 }
@@ -116,6 +121,10 @@ impl Legend {
         if frame.links {
             entries.push(Some(("link", Swatch::Line(pal::LINK))));
             entries.push(Some(("leader link", Swatch::Line(pal::LEADER_LINK))));
+            if frame.tracking {
+                entries.push(Some(("tracking link", Swatch::Line(pal::TRACKING_LINK))));
+                entries.push(Some(("broken link", Swatch::Line(pal::BROKEN_LINK))));
+            }
         }
         if frame.tracks {
             entries.push(Some(("track", Swatch::Line(pal::FOLLOWER_TRACK))));
@@ -221,8 +230,12 @@ impl Renderer {
             }
             if self.frame.links {
                 // Vehicle links first, so that the leader's links stay visible on top.
-                for kind in [LinkKind::Vehicle, LinkKind::Leader] {
-                    let colour = if kind == LinkKind::Leader { pal::LEADER_LINK } else { pal::LINK };
+                for (kind, colour) in [
+                    (LinkKind::Vehicle, pal::LINK),
+                    (LinkKind::Broken, pal::BROKEN_LINK),
+                    (LinkKind::Leader, pal::LEADER_LINK),
+                    (LinkKind::Tracking, pal::TRACKING_LINK),
+                ] {
                     for l in scene.links.iter().filter(|l| l.kind == kind) {
                         c.line(self.to_pixel(l.a), self.to_pixel(l.b), lw, colour);
                     }

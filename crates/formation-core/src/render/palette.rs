@@ -22,6 +22,10 @@ pub const FOLLOWER_EDGE: [u8; 3] = [0, 80, 0];
 pub const LINK: [u8; 3] = [40, 90, 230];
 /// Vehicle–leader links.
 pub const LEADER_LINK: [u8; 3] = [240, 90, 90];
+/// A follower's link to the logged point it tracks (the thesis' yellow).
+pub const TRACKING_LINK: [u8; 3] = [225, 185, 0];
+/// Vehicle links dropped by link breaking (the thesis' red in Figure 5.19).
+pub const BROKEN_LINK: [u8; 3] = [150, 0, 60];
 /// The leader's track.
 pub const LEADER_TRACK: [u8; 3] = [200, 60, 60];
 /// Followers' tracks.
@@ -40,7 +44,7 @@ pub const PANEL: [u8; 3] = [242, 242, 242];
 pub const RULE: [u8; 3] = [120, 120, 120];
 
 /// Every colour of the palette, in GIF index order.
-pub const ALL: [[u8; 3]; 18] = [
+pub const ALL: [[u8; 3]; 20] = [
     FREE,
     OBSTACLE,
     UNKNOWN,
@@ -50,6 +54,8 @@ pub const ALL: [[u8; 3]; 18] = [
     FOLLOWER_EDGE,
     LINK,
     LEADER_LINK,
+    TRACKING_LINK,
+    BROKEN_LINK,
     LEADER_TRACK,
     FOLLOWER_TRACK,
     SONAR,

@@ -106,6 +106,12 @@ pub enum LinkKind {
     Vehicle,
     /// Follower–leader.
     Leader,
+    /// Follower–CAP: the logged point a follower tracks in place of its leader (3.3; the
+    /// thesis' yellow line, Figure 3.5).
+    Tracking,
+    /// A vehicle link the follower dropped in the last step (3.3.2; the red lines of
+    /// Figure 5.19).
+    Broken,
 }
 
 /// An active link between two robots.
@@ -154,7 +160,9 @@ impl Scene {
         };
         let followers: Vec<Disc> =
             (first..pos.len()).map(|i| Disc { center: pos[i], radius: radii[i], heading: headings[i] }).collect();
-        let links = links(&leader, &followers, sim.topology());
+        let caps = sim.attraction_points();
+        let links =
+            links(&leader, &followers, sim.topology(), &caps, |i, j| sim.link_dropped(i, j) || sim.link_dropped(j, i));
         let sonar = sonar_rays(sim, &pos, &radii, &headings);
         let driver = sim.driver();
         let ahead = driver.path().get(driver.next_waypoint()..).unwrap_or_default();
@@ -183,15 +191,25 @@ fn active(p: &LinkParams, r: f64) -> bool {
 
 /// The active links of the team (`followers[k]` is robot k + 1 of `topology`). Vehicle
 /// pairs come from a sweep along x no wider than the longest cutoff, so that a large team
-/// with short links is drawn in near O(N).
-fn links(leader: &Disc, followers: &[Disc], topology: &Topology) -> Vec<Link> {
+/// with short links is drawn in near O(N). A follower tracking a logged point (`caps[k]`)
+/// is linked to that point instead of its leader; a vehicle link either end `dropped` is
+/// [`LinkKind::Broken`].
+fn links(
+    leader: &Disc,
+    followers: &[Disc],
+    topology: &Topology,
+    caps: &[Option<[f64; 2]>],
+    dropped: impl Fn(usize, usize) -> bool,
+) -> Vec<Link> {
     let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
     let at = |i: usize| if i == 0 { leader.center } else { followers[i - 1].center };
     let mut out = Vec::new();
     for (k, f) in followers.iter().enumerate() {
         let (i, parent) = (k + 1, topology.parent[k + 1]);
         let linked = !topology.has_pairs() || topology.linked(i, parent);
-        if linked && active(&topology.links_of(i).leader, dist(f.center, at(parent))) {
+        if let Some(&Some(cap)) = caps.get(k) {
+            out.push(Link { a: cap, b: f.center, kind: LinkKind::Tracking });
+        } else if linked && active(&topology.links_of(i).leader, dist(f.center, at(parent))) {
             out.push(Link { a: at(parent), b: f.center, kind: LinkKind::Leader });
         }
     }
@@ -208,7 +226,8 @@ fn links(leader: &Disc, followers: &[Disc], topology: &Topology) -> Vec<Link> {
             let (i, j) = (a.min(b) + 1, a.max(b) + 1);
             let shown = topology.linked(i, j) && topology.parent[i] != j && topology.parent[j] != i;
             if shown && active(&topology.links_of(i).vehicle, dist(fa.center, fb.center)) {
-                out.push(Link { a: at(i), b: at(j), kind: LinkKind::Vehicle });
+                let kind = if dropped(i, j) { LinkKind::Broken } else { LinkKind::Vehicle };
+                out.push(Link { a: at(i), b: at(j), kind });
             }
         }
     }
@@ -362,10 +381,19 @@ mod tests {
         let leader = Disc { center: [0.0, 0.0], radius: 0.25, heading: 0.0 };
         let f = |x: f64| Disc { center: [x, 0.0], radius: 0.25, heading: 0.0 };
         let followers = [f(1.0), f(3.0), f(10.0)];
-        let l = links(&leader, &followers, &Topology::flat(4, link(1.0, 5.0), link(1.0, 7.5)));
-        let leader_links = l.iter().filter(|k| k.kind == LinkKind::Leader).count();
-        let vehicle_links = l.iter().filter(|k| k.kind == LinkKind::Vehicle).count();
-        assert_eq!((leader_links, vehicle_links), (2, 2));
-        assert!(links(&leader, &followers, &Topology::flat(4, link(0.0, 5.0), link(0.0, 7.5))).is_empty());
+        let flat = Topology::flat(4, link(1.0, 5.0), link(1.0, 7.5));
+        let count = |l: &[Link], kind| l.iter().filter(|k| k.kind == kind).count();
+        let l = links(&leader, &followers, &flat, &[], |_, _| false);
+        assert_eq!((count(&l, LinkKind::Leader), count(&l, LinkKind::Vehicle)), (2, 2));
+        let none = Topology::flat(4, link(0.0, 5.0), link(0.0, 7.5));
+        assert!(links(&leader, &followers, &none, &[], |_, _| false).is_empty());
+        // Follower 3 tracks a logged point, whatever its distance to the leader; followers 1
+        // and 2 dropped their link.
+        let caps = [None, None, Some([9.0, 1.0])];
+        let l = links(&leader, &followers, &flat, &caps, |i, j| (i, j) == (1, 2));
+        assert_eq!((count(&l, LinkKind::Leader), count(&l, LinkKind::Tracking)), (2, 1));
+        assert_eq!((count(&l, LinkKind::Vehicle), count(&l, LinkKind::Broken)), (1, 1));
+        let t = l.iter().find(|k| k.kind == LinkKind::Tracking).unwrap();
+        assert_eq!((t.a, t.b), ([9.0, 1.0], [10.0, 0.0]));
     }
 }

@@ -497,6 +497,20 @@ pub enum TrackingMode {
     Los,
 }
 
+/// What v1 and v2 do when no point of the log, the leader's position included, has clearance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrackingFallback {
+    /// Algorithms 1 and 4 as written: the search ends at the oldest point without
+    /// `modifySimulationParameters`, so the follower is drawn to that point by the leader
+    /// link's own d0 and ξ.
+    #[default]
+    Thesis,
+    /// Track the oldest point as a clear CAP would be tracked (d0 = 0, ξ × `gain`): the first
+    /// version's reading, kept for comparison.
+    TrackOldest,
+}
+
 /// `[tracking]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -518,6 +532,8 @@ pub struct TrackingConfig {
     pub xi_max2: f64,
     /// Leader-link gain factor while tracking a logged point.
     pub gain: f64,
+    /// v1, v2: the attraction when no logged point has clearance.
+    pub fallback: TrackingFallback,
     /// los: the followers' obstacle repulsion (3.3) also pushes from teammates' bodies.
     pub teammate_repulsion: bool,
 }
@@ -532,6 +548,7 @@ impl Default for TrackingConfig {
             xi_max1: -0.8,
             xi_max2: -0.4,
             gain: 5.0,
+            fallback: TrackingFallback::Thesis,
             teammate_repulsion: true,
         }
     }
@@ -664,11 +681,13 @@ pub struct PhysicsConfig {
 pub struct MetricsConfig {
     /// A follower farther than this from the leader at the end is trapped (m).
     pub trap_distance: f64,
+    /// Time constant (s) of the low-pass behind `oscillation_index`.
+    pub oscillation_tau: f64,
 }
 
 impl Default for MetricsConfig {
     fn default() -> Self {
-        Self { trap_distance: 20.0 }
+        Self { trap_distance: 20.0, oscillation_tau: 1.0 }
     }
 }
 

@@ -248,6 +248,7 @@ impl Scenario {
             return Err(c.fail("sim.stop_when_arrived", "needs a [goal]"));
         }
         c.positive("metrics.trap_distance", self.metrics.trap_distance)?;
+        c.positive("metrics.oscillation_tau", self.metrics.oscillation_tau)?;
         let w = &self.reward;
         for (key, v) in [
             ("reward.formation", w.formation),

@@ -5,7 +5,8 @@ use rayon::prelude::*;
 use super::Simulation;
 use super::neighbours::NeighbourGrid;
 use super::proximity::PairSearch;
-use crate::metrics::{CONTACT_HYSTERESIS, CONTACT_SLACK, Metrics};
+use crate::metrics::{CONTACT_HYSTERESIS, CONTACT_SLACK, Metrics, OscillationMeter};
+use crate::vehicle;
 
 /// Running extrema and contact sets.
 #[derive(Debug, Clone)]
@@ -27,6 +28,10 @@ pub(crate) struct Tracker {
     differential: Vec<u32>,
     turn_rate_sq: f64,
     turn_rate_samples: u64,
+    /// Each body's HP track (the leader's row unused).
+    oscillation: Vec<OscillationMeter>,
+    /// The low-pass gain of `oscillation` a step.
+    oscillation_gain: f64,
     was_tracking: Vec<bool>,
     tracking_steps: u64,
     cap_switches: u64,
@@ -54,6 +59,8 @@ impl Tracker {
             differential: Vec::new(),
             turn_rate_sq: 0.0,
             turn_rate_samples: 0,
+            oscillation: Vec::new(),
+            oscillation_gain: 0.0,
             was_tracking: vec![false; n],
             tracking_steps: 0,
             cap_switches: 0,
@@ -107,6 +114,16 @@ impl Tracker {
                 .then_some(self.min_intergroup),
             heading_rate_rms_radps: (self.turn_rate_samples > 0)
                 .then(|| (self.turn_rate_sq / self.turn_rate_samples as f64).sqrt()),
+            // The steps fold the state at t before it moves: the tracks end with the current one.
+            oscillation_index: {
+                let ends = self.oscillation.iter().zip(sim.hp_rows()).skip(1);
+                let (l, ls) = ends.fold((0.0, 0.0), |(l, ls), (m, p)| {
+                    let mut m = *m;
+                    m.observe(p, self.oscillation_gain);
+                    (l + m.length, ls + m.smooth_length)
+                });
+                OscillationMeter::index(l, ls)
+            },
         }
     }
 }
@@ -119,7 +136,15 @@ impl Simulation {
         let is_diff = |&i: &usize| self.bodies[i].kind == crate::scenario::RobotKind::Differential;
         t.differential = (self.first_body()..n).filter(is_diff).map(|i| i as u32).collect();
         t.hp_offset_max = self.bodies.iter().map(|b| b.l).fold(0.0, f64::max);
+        t.oscillation = self.hp_rows().map(OscillationMeter::new).collect();
+        t.oscillation_gain = OscillationMeter::gain(self.params.dt, self.scenario.metrics.oscillation_tau);
         t
+    }
+
+    /// Every row's holonomic point (2.23), the leader's included.
+    fn hp_rows(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        let s = &self.state;
+        (0..s.x.len()).map(|i| vehicle::hp_position([s.x[i], s.y[i]], s.heading[i], self.bodies[i].l))
     }
 
     /// The smallest clearance (obstacle distance minus radius) of the current state.
@@ -143,13 +168,16 @@ impl Simulation {
         let (caps, dropped, clearance, bodies) = (&self.caps, &self.dropped, &self.clearance, &self.bodies);
         let l_max = t.hp_offset_max;
         let (nearest, other) = (&self.nearest, &self.nearest_other_group);
+        let gain = t.oscillation_gain;
         let tally = (first..n)
             .into_par_iter()
             .zip(t.obstacle_contact[first..].par_iter_mut())
             .zip(t.was_tracking[first..].par_iter_mut())
+            .zip(t.oscillation[first..].par_iter_mut())
             .with_min_len(OBSERVE_TASK)
-            .fold(Tally::default, |mut a, ((i, contact), was_tracking)| {
+            .fold(Tally::default, |mut a, (((i, contact), was_tracking), track)| {
                 if i >= 1 {
+                    track.observe(vehicle::hp_position([s.x[i], s.y[i]], s.heading[i], bodies[i].l), gain);
                     let tracking = caps[i].is_some();
                     a.tracking += u64::from(tracking);
                     a.switches += u64::from(tracking != *was_tracking);

@@ -246,6 +246,24 @@ impl Simulation {
     pub fn dropped_links(&self) -> &[u32] {
         &self.dropped[1..]
     }
+    /// Whether robot `i` dropped its link to teammate `j` in the last step (3.3.2: the
+    /// repulsion and the direction to j failed the clearance condition; `los`: j out of
+    /// sight), rows as in [`Self::topology`] (0 = the leader). Always false with tracking off.
+    pub fn link_dropped(&self, i: usize, j: usize) -> bool {
+        let track = &self.scenario.tracking;
+        if track.mode == crate::scenario::TrackingMode::Off || i == 0 || i == j {
+            return false;
+        }
+        let probe = crate::tracking::Probe {
+            q: [self.pair_x[i], self.pair_y[i]],
+            f_rep: self.repulsion[i],
+            radius: self.bodies[i].radius,
+            grid: &self.world.grid,
+            field: &self.field,
+        };
+        let at = [self.pair_x[j], self.pair_y[j]];
+        crate::tracking::link_state(track, &probe, at, self.bodies[j].radius) != crate::tracking::Link::Kept
+    }
     /// The team's links: formations of a hierarchy, explicit pairs.
     pub fn topology(&self) -> &Topology {
         &self.topology

@@ -169,13 +169,14 @@ impl Simulation {
                     } else {
                         let probe =
                             Probe { q: [xs[i], ys[i]], f_rep: repulsion[i], radius: bodies[i].radius, grid, field };
-                        let (target, on_log) = if parent == 0 {
+                        let attraction = if parent == 0 {
                             tracking::attraction_point(&track, log, head, &probe, cap)
                         } else {
-                            ([xs[parent], ys[parent]], false)
+                            tracking::Attraction { point: [xs[parent], ys[parent]], rearranged: false }
                         };
+                        let target = attraction.point;
                         let tracking_link = LinkParams { d0: 0.0, xi: leader_link.xi * track.gain, ..leader_link };
-                        let link = if on_log { &tracking_link } else { &leader_link };
+                        let link = if attraction.rearranged { &tracking_link } else { &leader_link };
                         let mut sum = interaction_force(&inputs, i, target, link, |j| {
                             tracking::link_state(&track, &probe, [xs[j], ys[j]], bodies[j].radius)
                         });
