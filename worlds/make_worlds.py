@@ -125,6 +125,8 @@ def main():
     world("test09_1", 40, 40, 0.1, field9, lead9, [(2.0, 20.0)])
     world("test09_5", 40, 40, 0.1, field9, lead9, ring(lead9, 4.0, 5, 1.9))
     world("test09_10", 40, 40, 0.1, field9, lead9, rows)
+    thesis_obstacle_fields()
+    thesis_track_log()
     traps()
     fences()
     swarm()
@@ -136,6 +138,52 @@ def walls(*segments, t=0.6):
     for (x0, y0), (x1, y1) in segments:
         out.append(rect(min(x0, x1) - t / 2, min(y0, y1) - t / 2, max(x0, x1) + t / 2, max(y0, y1) + t / 2))
     return out
+
+
+def thesis_obstacle_fields():
+    """Test 8's team (a leader and four followers, Tables 4.9 and 4.10) in three obstacle
+    fields of our own for Figures 5.11 and 5.12 (worlds/thesis/test08_trap, _split, _held)."""
+
+    def bar(a, b, t=0.6):
+        # A straight wall of thickness t from a to b (any direction).
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        n = math.hypot(dx, dy)
+        nx, ny = -dy / n * t / 2, dx / n * t / 2
+        return polygon((a[0] + nx, a[1] + ny), (b[0] + nx, b[1] + ny), (b[0] - nx, b[1] - ny), (a[0] - nx, a[1] - ny))
+
+    # Figure 5.12: a V (two 17 m walls at +-45 deg, a 90 deg apex at (34, 20)) open toward the
+    # start. The leader starts 6 m west of and 3 m above its upper tip, goes over it and down
+    # behind the apex; one follower is drawn inside and ends in the apex with the leader straight behind it.
+    apex, arm, half = (34.0, 20.0), 17.0, math.radians(45.0)
+    tips = [(apex[0] - arm * math.cos(half), apex[1] + s * arm * math.sin(half)) for s in (1, -1)]
+    vee = [bar(apex, tips[0]), bar(apex, tips[1]), disc(apex[0], apex[1], 0.3)]
+    world("test08_trap", 60, 40, 0.1, vee, (16.0, 35.0), [(6.0, 17.0), (6.0, 23.0), (8.0, 14.5), (8.0, 25.5)])
+    # Figure 5.11, the split: one disc (r 1.5 m) inside the leader's 90 deg turn; the formation,
+    # cutting the corner behind the leader, passes it on both sides.
+    world("test08_split", 40, 40, 0.1, [disc(24.5, 15.0, 1.5)], (8.0, 10.0),
+          [(4.0, 7.0), (4.0, 13.0), (6.0, 4.5), (6.0, 15.5)])
+    # Figure 5.11(d): an L of walls (18 m along y = 28, 20 m down x = 32). Two followers start
+    # under its top arm and end pressed on its east wall, the leader straight behind it; the two
+    # that got round have a clear line to the leader but are held by their links.
+    ell = walls(((14.0, 28.0), (32.0, 28.0)), ((32.0, 8.0), (32.0, 28.0)))
+    world("test08_held", 60, 40, 0.1, ell, (12.0, 34.5), [(8.0, 16.0), (8.0, 22.0), (16.0, 14.0), (16.0, 22.0)])
+
+
+def thesis_track_log():
+    """Three 0.1 m worlds with one follower each (positions in metres, y up)."""
+    # Test 10 (Figure 5.16(a,b)): a 5 m x 18 m block across the arena. The leader starts above
+    # its north-east corner and drives down behind it; the follower, coming from the west, falls
+    # back against the block's middle and the track log takes it round the north end.
+    world("test10", 50, 30, 0.1, [rect(24.5, 3.0, 29.5, 21.0)], (33.5, 24.0), [(14.0, 12.0)])
+    # Figures 5.16(c,d), 5.17: a cup open to the west (wall x 24.5-25.5, y 12-28; a 9.5 m
+    # floor at y 12-13 and a 5.5 m lip at y 27-28). The leader goes over the lip and down the
+    # far side to the south-east; the follower starts inside the cup.
+    world("test10_fooled", 50, 40, 0.1,
+          [rect(24.5, 12.0, 25.5, 28.0), rect(16.0, 12.0, 25.5, 13.0), rect(20.0, 27.0, 25.5, 28.0)],
+          (22.0, 33.0), [(21.0, 19.0)])
+    # Section 5.2.2's cycle: one 20 m wall (x 24.5-25.5, y 10-30). The leader starts just
+    # beyond its north end and stops behind its middle; the follower comes from the west.
+    world("test11_cycle", 50, 40, 0.1, [rect(24.5, 10.0, 25.5, 30.0)], (29.5, 32.0), [(14.0, 20.0)])
 
 
 def traps():

@@ -285,7 +285,7 @@ def test_metrics(sim: Simulation):
     # Test 8: no differential robots, one group; every other metric, in the core's order.
     absent = {"heading_rate_rms_radps", "min_intergroup_distance_m"}
     expected = [n for n in formation.METRIC_NAMES if n not in absent]
-    assert len(formation.METRIC_NAMES) == 19 and expected[:3] == ["n_robots", "n_followers", "steps"]
+    assert len(formation.METRIC_NAMES) == 20 and expected[:3] == ["n_robots", "n_followers", "steps"]
     assert list(m) == expected
     for k in ("n_robots", "n_followers", "steps", "collisions", "obstacle_contacts", "arrived", "trapped"):
         assert type(m[k]) is int, k
