@@ -10,8 +10,8 @@ robots collide, over the vehicle–vehicle gain ξ × the damping κ, several se
 
 Writes the rows of `formation.sweep` (the columns of `formation-cli sweep`) to a CSV and two
 heat maps (mean `arrived_fraction`, mean `collisions` over the seeds of each cell) to a PNG:
-with matplotlib when it is installed, else a plain image drawn with NumPy and zlib (cells as
-blocks, low = dark blue, high = yellow; the axes are printed instead of drawn).
+with matplotlib when it is installed, else a plain image drawn with NumPy and `formation.png`
+(cells as blocks, low = dark blue, high = yellow; the axes are printed instead of drawn).
 
 The same sweep from the shell:
 
@@ -23,15 +23,14 @@ from __future__ import annotations
 
 import argparse
 import csv
-import struct
 import sys
-import zlib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import formation
+from formation.png import write_png
 
 REPO = Path(__file__).resolve().parents[1]
 TRAP = REPO / "worlds" / "traps" / "cup.toml"
@@ -108,18 +107,6 @@ def colour(t: np.ndarray) -> np.ndarray:
     return rgb.astype(np.uint8)
 
 
-def write_png(path: Path, rgb: np.ndarray) -> None:
-    """An 8-bit RGB PNG from an (H, W, 3) uint8 array, row 0 at the top."""
-    h, w, _ = rgb.shape
-    raw = b"".join(b"\x00" + rgb[y].tobytes() for y in range(h))
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-    path.write_bytes(png + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
-
-
 def plot_plain(path: Path, maps: dict[str, np.ndarray], xis: list[float], kappas: list[float], cell: int = 40) -> None:
     """The heat maps side by side, each scaled to its own range, κ growing upward."""
     panels = []
@@ -128,7 +115,7 @@ def plot_plain(path: Path, maps: dict[str, np.ndarray], xis: list[float], kappas
         t = (m - lo) / (hi - lo) if hi > lo else np.where(np.isnan(m), np.nan, 0.5)
         img = np.kron(colour(t[::-1]), np.ones((cell, cell, 1), np.uint8))
         panels.append(np.pad(img, ((4, 4), (4, 4), (0, 0)), constant_values=255))
-    write_png(path, np.concatenate(panels, axis=1))
+    write_png(path, np.concatenate(panels, axis=1).tolist())
     for name, m in maps.items():
         print(f"{name} (rows κ = {', '.join(f'{k:g}' for k in kappas)} bottom to top; columns ξ = "
               f"{', '.join(f'{x:g}' for x in xis)}):")

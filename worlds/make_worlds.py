@@ -3,33 +3,35 @@
 
 Each world is drawn from primitives in metres (rectangles, discs, polygons), rasterised at
 its resolution (a pixel is an obstacle when its centre is inside a shape), and written as
-an 8-bit RGB PNG with the palette of worlds/README.md. Run from anywhere:
+an 8-bit RGB PNG (python/formation/png.py) with the palette of worlds/README.md. Run from
+anywhere:
 
     python3 worlds/make_worlds.py
 """
+import importlib.util
 import math
 import os
-import struct
-import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _load_write_png():
+    """formation.png.write_png, the package's one PNG writer, loaded from its file: importing
+    it as `formation.png` would run python/formation/__init__.py, which imports the compiled
+    `formation._formation`, absent on a fresh clone (and an installed package may be older
+    than this checkout). png.py imports only the standard library."""
+    path = os.path.join(HERE, os.pardir, "python", "formation", "png.py")
+    spec = importlib.util.spec_from_file_location("_formation_png", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.write_png
+
+
+write_png = _load_write_png()
+
 BLACK, WHITE, RED, GREEN = (0, 0, 0), (255, 255, 255), (255, 0, 0), (0, 255, 0)
 # Group colours of a hierarchy (Test 6): each group's first pixel in row-major order leads it.
 BLUE, YELLOW, CYAN = (0, 0, 255), (255, 255, 0), (0, 255, 255)
-
-
-def write_png(path, pixels):
-    h, w = len(pixels), len(pixels[0])
-    raw = b"".join(b"\x00" + bytes(c for px in row for c in px) for row in pixels)
-
-    def chunk(kind, data):
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
-    with open(path, "wb") as f:
-        f.write(png)
 
 
 def rect(x0, y0, x1, y1):

@@ -11,8 +11,6 @@ import dataclasses
 import json
 import math
 import os
-import struct
-import zlib
 
 import numpy as np
 
@@ -36,21 +34,6 @@ class Params:
     v_max: float = 6.0
     vehicle: Link = Link(xi=0.05, d0=1.5, d1=100.0)  # benches/step.rs
     leader: Link = Link(xi=0.05, d0=6.0, d1=100.0)  # Table 4.10
-
-
-def write_white_png(path: str, width: int, height: int) -> None:
-    """An all-free (white) 8-bit RGB PNG, as worlds/make_worlds.py writes them."""
-    row = b"\x00" + b"\xff" * (3 * width)
-    raw = row * height
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
-    with open(path, "wb") as f:
-        f.write(png)
 
 
 def lattice(n: int, pitch: float, center: tuple[float, float]) -> np.ndarray:

@@ -62,6 +62,7 @@ else:
     NUMBA_ERROR = ""
 
 import formation  # noqa: E402
+from formation.png import write_png  # noqa: E402
 
 SIZES = (1024, 4096, 16384)
 
@@ -150,7 +151,7 @@ def write_map(workdir: str, side_m: float, resolution: float = 0.1) -> str:
     path = os.path.join(workdir, f"empty-{side_m:g}m.png")
     if not os.path.exists(path):
         px = round(side_m / resolution)
-        common.write_white_png(path, px, px)
+        write_png(path, [[(255, 255, 255)] * px] * px)  # all free
     return path
 
 

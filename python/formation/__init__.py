@@ -15,7 +15,8 @@ Errors: ``FormationError`` is the root; ``ScenarioError`` and ``WorldError`` are
 (the CLI's ``sweep``), here, on a process pool or on a dask cluster.
 ``formation.VecSimulation(path, n_envs)`` steps batches of environments in Rust for
 controllers and learning; ``formation.env`` wraps it as PettingZoo and Gymnasium
-environments (``pip install pettingzoo gymnasium``).
+environments (``pip install pettingzoo gymnasium``). ``formation.png.write_png(path, pixels)``
+writes an 8-bit RGB PNG, e.g. a bitmap world, with the standard library only.
 """
 
 from formation._formation import (

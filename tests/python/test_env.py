@@ -44,7 +44,7 @@ def rollout(v: formation.VecSimulation, actions: list[np.ndarray], seed: int) ->
 def test_vec_shapes_and_dtypes():
     v = vec(3, seed=1)
     n, d = v.n_followers, v.observation_dim
-    assert (v.n_envs, n, v.max_steps) == (3, 4, 200)
+    assert (v.n_envs, n, v.max_steps) == (3, 4, 200) and d > 0
     assert v.action_limit == 40.0  # test08's sim.f_max
     assert len(v.observation_names) == d and len(set(v.observation_names)) == d
     assert all(isinstance(name, str) for name in v.observation_names)
@@ -73,10 +73,10 @@ def test_vec_auto_reset():
     push = np.full_like(zeros, 10.0)
     for t in range(1, 5):
         obs, _, terminated, truncated, info = v.step(push)
-        assert not (terminated | truncated).any()
+        assert (terminated | truncated).tolist() == [False, False]
         assert info["episode_steps"].tolist() == [t, t]
     obs, _, terminated, truncated, info = v.step(push)
-    assert (terminated | truncated).all()
+    assert (terminated | truncated).tolist() == [True, True]
     assert info["episode_steps"].tolist() == [5, 5]
     final = info["final_observation"]
     for k in range(2):
@@ -179,12 +179,13 @@ def test_parallel_agents_leave_at_episode_end():
     steps = 20
     env = ParallelEnv(TEST08, seed=3, overrides={"sim.steps": steps})
     observations, infos = env.reset()
-    assert env.agents == env.possible_agents
+    assert env.agents == env.possible_agents and len(env.agents) == 4
     assert set(observations) == set(infos) == set(env.agents)
     force = {a: np.array([5.0, -2.0]) for a in env.agents}
     for _ in range(steps - 1):
         observations, rewards, terminations, truncations, _ = env.step(force)
         assert env.agents == env.possible_agents
+        assert set(terminations) == set(truncations) == set(env.agents)
         assert not any(terminations.values()) and not any(truncations.values())
     observations, rewards, terminations, truncations, infos = env.step(force)
     assert env.agents == []

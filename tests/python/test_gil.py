@@ -6,6 +6,7 @@ import signal
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from formation import Simulation
@@ -74,26 +75,35 @@ def test_a_long_step_can_be_interrupted():
 
 def test_a_simulation_is_used_by_one_thread_at_a_time():
     sim = Simulation.from_file(WORLDS / "thesis" / "test01_cubic_log.toml", overrides={"world.map": "open22.png"})
-    errors: list[BaseException] = []
-    started = threading.Event()
+    n = sim.n_robots
+    reads: list[np.ndarray] = []
+    errors: list[RuntimeError] = []
+    stop = threading.Event()
 
     def read() -> None:
-        started.wait()
-        for _ in range(2000):
+        while not stop.is_set():
             try:
-                sim.positions
+                reads.append(sim.positions)
             except RuntimeError as e:  # already borrowed: the other thread is stepping
                 errors.append(e)
                 return
 
     thread = threading.Thread(target=read)
     thread.start()
-    started.set()
-    sim.step(20000)
-    thread.join()
-    # Either the reader got in between two slices or it was told the simulation is busy;
-    # it never saw a half-written state or crashed the interpreter.
-    assert all("borrow" in str(e) for e in errors)
+    try:
+        while not reads and thread.is_alive():  # the reader is running before the step starts
+            time.sleep(0.001)
+        sim.step(20000)
+    finally:
+        stop.set()
+        thread.join()
+    assert sim.steps_taken == 20000
+    # The step keeps the simulation borrowed while the GIL is released, so the reader,
+    # spinning all along, was told it is busy (and stopped); before that it read whole
+    # states, and it never crashed the interpreter.
+    assert errors, f"the reader never met the stepping simulation ({len(reads)} reads, none refused)"
+    assert "borrow" in str(errors[0]), errors
+    assert reads and all(p.shape == (n, 2) and np.isfinite(p).all() for p in reads)
 
 
 def test_callback_may_use_the_simulation():
