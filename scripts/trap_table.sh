@@ -12,7 +12,7 @@ for w in cup gap s_corridor pillars rooms spiral; do
     [ "$kind" = differential ] && file=worlds/traps/${w}_diff.toml
     row="| $w | $kind |"
     for mode in off v1 v2 los; do
-      m=$(mktemp)
+      m=$(mktemp --suffix=.json)
       "$bin" run "$file" --set tracking.mode="$mode" --metrics "$m" >/dev/null
       row="$row $(python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(f\"{d['arrived_fraction']:.2f} ({d['collisions']})\")" "$m") |"
       rm -f "$m"

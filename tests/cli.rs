@@ -116,8 +116,10 @@ fn bad_scenario_values_name_the_key() {
 #[test]
 fn bad_files_name_the_file_or_pixel() {
     bad_input(&cli(&["run", "/no/such/scenario.toml"]), &["/no/such/scenario.toml"]);
+    // A missing map names the key, the value and the absolute path it resolved to.
     let missing = write_scenario("missing-map.toml", "[world]\nmap = \"nowhere.png\"\n");
-    bad_input(&cli(&["run", &missing]), &["nowhere.png"]);
+    let resolved = temp("nowhere.png").display().to_string();
+    bad_input(&cli(&["run", &missing]), &["`world.map` = \"nowhere.png\"", &resolved]);
     let garbage = temp("garbage.png");
     std::fs::write(&garbage, b"not a png").unwrap();
     let s = write_scenario("garbage.toml", &scenario_text(&garbage, ""));
@@ -152,6 +154,44 @@ fn robots_inside_obstacles_are_named() {
     let map = write_map("blank2", 100, 100, |_, _| [255; 3]);
     let s = write_scenario("team.toml", &scenario_text(&map, "[team]\nleader = [5.0, 5.0]\nfollowers = [[0.1, 3.0]]"));
     bad_input(&cli(&["run", &s]), &["team.followers[0]"]);
+}
+
+/// Usage errors in clap's words, with its suggestions and the usage line, on stderr: exit 2.
+#[test]
+fn usage_errors_say_what_clap_knows() {
+    let usage = |args: &[&str], needles: &[&str]| {
+        let out = cli(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(needles.iter().all(|n| err.contains(n)), "{args:?}: {err}");
+        assert!(out.stdout.is_empty());
+    };
+    usage(&["swep", "x"], &["unrecognized subcommand 'swep'", "sweep", "Usage:"]);
+    usage(&["run"], &["<SCENARIO>", "Usage:"]);
+    usage(&[], &["Usage:", "run", "sweep"]);
+    usage(&["run", "x.toml", "--bogus"], &["--bogus", "Usage:"]);
+}
+
+#[test]
+fn any_u64_seed_is_accepted() {
+    let out = cli(&["run", &repo("worlds/thesis/test05.toml"), "--steps", "5", "--seed", "18446744073709551615"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Outputs are checked before the run: the extension names the format.
+#[test]
+fn outputs_are_checked_before_the_run() {
+    let scenario = repo("worlds/thesis/test08_single.toml");
+    let (jpg, png) = (temp("fig.jpg"), temp("same.png"));
+    let (jpg, png) = (jpg.to_str().unwrap(), png.to_str().unwrap());
+    bad_input(&cli(&["run", &scenario, "--steps", "5", "--png", jpg]), &["--png", "fig.jpg", "*.png"]);
+    assert!(!Path::new(jpg).exists());
+    // Every format has its own extension, so one path cannot go to two outputs.
+    bad_input(&cli(&["run", &scenario, "--png", png, "--metrics", png]), &["--metrics", "same.png", "*.json"]);
+    let m = temp("twice.json");
+    let m = m.to_str().unwrap();
+    bad_input(&cli(&["run", &scenario, "--metrics", m, "--trajectory", m]), &["--trajectory", "*.csv"]);
+    assert!(!Path::new(png).exists() && !Path::new(m).exists());
 }
 
 #[test]

@@ -125,18 +125,61 @@ fn read_text_rows(path: &Path) -> usize {
 }
 
 #[test]
-fn bad_values_are_error_rows_and_exit_1_with_every_row_written() {
+fn bad_values_and_ranges_are_refused_before_any_run() {
+    for (set, needles) in [
+        ("sim.dt=0.01,-1,0.02", &["sim.dt=-1", "must be > 0"][..]),
+        ("sim.kappa=1:3:0", &["sim.kappa", "1:3:0", "step"][..]),
+        ("links.vehicle.d0=1:200:100", &["links.vehicle.d0=101", "d1"][..]),
+    ] {
+        let out = temp("refused.csv");
+        let o = sweep(&out, &["--set", set, "--steps", "20"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{set}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{set}: {err}");
+        assert!(needles.iter().all(|n| err.contains(n)), "{set}: {err}");
+        assert!(!out.exists(), "{set}: nothing is written");
+    }
+}
+
+#[test]
+fn ranges_expand_inclusively() {
+    let out = temp("range.csv");
+    ok(&sweep(&out, &["--set", "sim.kappa=1:3:0.5", "--steps", "5"]));
+    let (header, rows) = read_csv(&out);
+    let k = col(&header, "sim.kappa");
+    let values: Vec<&str> = rows.iter().map(|r| r[k].as_str()).collect();
+    // Floats print in shortest form, as every float cell does.
+    assert_eq!(values, ["1", "1.5", "2", "2.5", "3"]);
+}
+
+#[test]
+fn seeds_over_a_deterministic_scenario_warn() {
+    let out = temp("seeds.csv");
+    let o = sweep(&out, &["--seeds", "3", "--steps", "5"]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning: --seeds 3") && err.contains("same row"), "{err}");
+    let o = sweep(&out, &["--seeds", "3", "--steps", "5", "--set", "random.min=-1", "--set", "random.max=1"]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("warning: --seeds"));
+}
+
+#[test]
+fn impossible_combinations_are_error_rows_and_exit_1_with_every_row_written() {
+    // Each value loads alone; d0 = 50 with d1 = 20 does not.
     let out = temp("bad.csv");
-    let o = sweep(&out, &["--set", "sim.dt=0.01,-1,0.02", "--seeds", "2", "--steps", "20"]);
+    let o = sweep(
+        &out,
+        &["--set", "links.vehicle.d0=5,50", "--set", "links.vehicle.d1=100,20", "--seeds", "2", "--steps", "20"],
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("2 of 6 runs failed") && err.contains("sim.dt"), "{err}");
+    assert!(err.contains("2 of 8 runs failed") && err.contains("links.vehicle"), "{err}");
     let (header, rows) = read_csv(&out);
-    assert_eq!(rows.len(), 6);
+    assert_eq!(rows.len(), 8);
     let (e, steps) = (col(&header, "error"), col(&header, "steps"));
     for (i, r) in rows.iter().enumerate() {
-        if r[0] == "-1" {
-            assert!(r[e].contains("sim.dt") && r[e].contains("must be > 0"), "row {i}: {r:?}");
+        if (r[0].as_str(), r[1].as_str()) == ("50", "20") {
+            assert!(r[e].contains("links.vehicle.d1"), "row {i}: {r:?}");
             assert_eq!(r[steps], "", "row {i}: {r:?}");
             assert_eq!(r[col(&header, "seed")], ["1", "2"][i % 2]);
         } else {
@@ -194,7 +237,17 @@ fn sweeps_are_deterministic_over_runs_and_thread_counts() {
 #[test]
 fn jsonl_has_the_csv_fields_and_values() {
     let (csv, jsonl) = (temp("same.csv"), temp("same.jsonl"));
-    let args = ["--set", "sim.kappa=2,3", "--set", "sim.dt=0.01,-1", "--steps", "30"];
+    // Each value loads alone; d0 = 50 with d1 = 20 does not: error rows, exit 1.
+    let args = [
+        "--set",
+        "sim.kappa=2,3",
+        "--set",
+        "links.vehicle.d0=5.5,50",
+        "--set",
+        "links.vehicle.d1=100,20",
+        "--steps",
+        "30",
+    ];
     assert_eq!(sweep(&csv, &args).status.code(), Some(1));
     let mut jargs = args.to_vec();
     jargs.push("--jsonl");
@@ -206,7 +259,8 @@ fn jsonl_has_the_csv_fields_and_values() {
     assert_eq!(objects.len(), rows.len());
     // Fields in column order: the swept keys and the seed first, the error last.
     let first = text.lines().next().unwrap();
-    assert!(first.starts_with("{\"sim.kappa\":2,\"sim.dt\":0.01,\"seed\":1,\"n_robots\":5,"), "{first}");
+    let keys = "{\"sim.kappa\":2,\"links.vehicle.d0\":5.5,\"links.vehicle.d1\":100,\"seed\":1,\"n_robots\":5,";
+    assert!(first.starts_with(keys), "{first}");
     assert!(first.ends_with(",\"error\":\"\"}"), "{first}");
     for (row, obj) in rows.iter().zip(&objects) {
         let mut keys: Vec<&String> = obj.keys().collect();

@@ -15,7 +15,17 @@ __version__: str
 METRIC_NAMES: tuple[str, ...]
 
 class FormationError(Exception):
-    """Base class of the errors raised by formation."""
+    """Base class of the errors raised by formation.
+
+    Where the input is wrong: `key` (the dotted scenario key), `path` (the file), `line`
+    (1-based) and `pixel` (x, y from the top-left), each None where the error does not say.
+    A missing scenario or map file raises FileNotFoundError with the same attributes.
+    """
+
+    key: str | None
+    path: str | None
+    line: int | None
+    pixel: tuple[int, int] | None
 
 class ScenarioError(FormationError, ValueError):
     """A scenario that cannot be read or is invalid (names the file, key or line)."""

@@ -14,8 +14,10 @@ order, so a study can move between the shell, a notebook and a cluster::
 Rows come in parameter-point order (the first grid key varies slowest, as
 ``itertools.product`` does), and within a point replicate k uses seed ``base + k``, ``base``
 being the point's ``sim.seed``. Columns: each grid key, ``seed``, every metric, ``error``
-(``""`` when the run succeeded; a value the scenario refuses is an error row, not an
-exception). A grid key that is no scenario key raises ``ScenarioError`` before any run.
+(``""`` when the run succeeded). A grid key that is no scenario key, or a value the
+scenario refuses when set alone, raises ``ScenarioError`` before any run, as the CLI exits 2;
+a point that fails only in combination (``d0`` of one key beyond ``d1`` of another) is an
+error row, not an exception.
 
 Where the runs happen is the ``executor``'s business:
 
@@ -110,6 +112,16 @@ def _check_key(path: str, key: str, first: Any, fixed: dict[str, Any]) -> None:
         pass  # a known key with a value the scenario refuses: an error row later
 
 
+def _check_values(path: str, key: str, values: list[Any], fixed: dict[str, Any]) -> None:
+    """Every value of ``key``, set alone, must load (each check loads the world too: cheap
+    for the bundled maps, and only once a value)."""
+    for v in values:
+        try:
+            Simulation.from_file(path, overrides={**fixed, key: v})
+        except ScenarioError as e:
+            raise ScenarioError(f"grid[{key!r}] = {v!r}: {e}") from None
+
+
 def _steps_of(sim: Simulation) -> int:
     return int(tomllib.loads(sim.scenario_toml())["sim"]["steps"])
 
@@ -172,7 +184,7 @@ def sweep(
     pandas is importable (or ``frame=True``), else (or ``frame=False``) a list of dicts.
 
     Raises ``ScenarioError`` (a ``ValueError``) before any run for a scenario that does not
-    load or a grid key that is no scenario key, ``ValueError`` for empty value lists or
+    load, a grid key that is no scenario key or a value it refuses when set alone, ``ValueError`` for empty value lists or
     ``seeds < 1``, ``TypeError`` for an executor of another kind.
     """
     path = os.path.abspath(os.fspath(scenario))
@@ -195,6 +207,7 @@ def sweep(
     for key, values in axes.items():
         if not _has_key(effective, key):
             _check_key(path, key, values[0], fixed)
+        _check_values(path, key, values, fixed)
     base_seed = base.seed
     del base
 

@@ -2,35 +2,21 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
-import struct
 import subprocess
-import zlib
 from pathlib import Path
 
 import pytest
+
+from formation.png import write_png
 
 REPO = Path(__file__).resolve().parents[2]
 WORLDS = REPO / "worlds"
 TEST08 = WORLDS / "thesis" / "test08.toml"
 
 BLACK, WHITE, RED, GREEN = (0, 0, 0), (255, 255, 255), (255, 0, 0), (0, 255, 0)
-
-
-def write_png(path: Path, pixels: list[list[tuple[int, int, int]]]) -> Path:
-    """Writes an 8-bit RGB PNG (row 0 at the top) with the standard library only."""
-    h, w = len(pixels), len(pixels[0])
-    raw = b"".join(b"\x00" + bytes(c for px in row for c in px) for row in pixels)
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
-    path.write_bytes(png)
-    return path
 
 
 def tiny_pixels(w: int = 40, h: int = 20) -> list[list[tuple[int, int, int]]]:
@@ -64,6 +50,35 @@ def tiny_world(tmp_path: Path) -> Path:
     return scenario
 
 
+def target_dir() -> Path:
+    """Cargo's target directory for this workspace: what `cargo metadata` says (which
+    honours CARGO_TARGET_DIR and .cargo/config), else CARGO_TARGET_DIR, else ./target."""
+    if shutil.which("cargo"):
+        meta = subprocess.run(
+            ["cargo", "metadata", "--format-version", "1", "--no-deps"], cwd=REPO, capture_output=True, text=True
+        )
+        if meta.returncode == 0:
+            return Path(json.loads(meta.stdout)["target_directory"])
+    return Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+
+
+_SKIPPED: list[str] = []
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    if report.skipped:
+        _SKIPPED.append(f"{report.nodeid}: {report.longrepr}")
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """With CI=true a skipped test fails the run: a skip there is an install step missing."""
+    if os.environ.get("CI") == "true" and _SKIPPED and session.exitstatus == 0:
+        print(f"\nCI=true: {len(_SKIPPED)} test(s) skipped, which CI does not allow:")
+        for s in _SKIPPED:
+            print(f"  {s}")
+        session.exitstatus = 1
+
+
 @pytest.fixture(scope="session")
 def cli() -> Path:
     """The release `formation-cli`, built with cargo when cargo is here (a no-op when it is
@@ -71,7 +86,7 @@ def cli() -> Path:
     `FORMATION_CLI` names another binary."""
     if "FORMATION_CLI" in os.environ:
         return Path(os.environ["FORMATION_CLI"])
-    exe = REPO / "target" / "release" / "formation-cli"
+    exe = target_dir() / "release" / "formation-cli"
     if shutil.which("cargo"):
         build = subprocess.run(
             ["cargo", "build", "--release", "--quiet", "-p", "formation-cli"],

@@ -10,8 +10,9 @@ import pytest
 
 import formation
 from formation import FormationError, ScenarioError, Simulation, WorldError
+from formation.png import write_png
 
-from conftest import TEST08, tiny_pixels, write_png
+from conftest import TEST08, tiny_pixels
 
 
 def test_tree():
@@ -83,6 +84,7 @@ def test_missing_map_file(tiny_world: Path):
     with pytest.raises(FileNotFoundError) as info:
         Simulation.from_file(tiny_world)
     assert info.value.filename == str(tiny_world.parent / "tiny.png")
+    assert info.value.key == "world.map"
     with pytest.raises(FileNotFoundError):
         Simulation.from_toml(tiny_world.read_text(), base_dir=tiny_world.parent)
 
@@ -117,3 +119,22 @@ def test_not_an_image(tiny_world: Path):
 def test_errors_are_catchable_as_formation_error(tiny_world: Path):
     with pytest.raises(FormationError):
         Simulation.from_file(tiny_world, overrides={"robots.radius": 0.0})
+
+
+def test_errors_carry_key_path_line_and_pixel(tiny_world: Path):
+    bad = tiny_world.with_name("fields.toml")
+    bad.write_text(tiny_world.read_text() + "\n[robots]\nradiuss = 1.0\n")
+    with pytest.raises(ScenarioError) as info:
+        Simulation.from_file(bad)
+    e = info.value
+    assert (e.key, e.path, e.pixel) == (None, str(bad), None)
+    assert e.line == bad.read_text().splitlines().index("radiuss = 1.0") + 1
+    with pytest.raises(ScenarioError) as info:
+        Simulation.from_file(tiny_world, overrides={"robots.radius": -0.25})
+    assert (info.value.key, info.value.path, info.value.line) == ("robots.radius", str(tiny_world), None)
+    px = tiny_pixels()
+    px[7][33] = (10, 20, 200)
+    write_png(tiny_world.parent / "tiny.png", px)
+    with pytest.raises(WorldError) as info:
+        Simulation.from_file(tiny_world)
+    assert info.value.pixel == (33, 7) and info.value.path.endswith("tiny.png")

@@ -136,14 +136,22 @@ def test_swept_seeds_are_the_base_of_their_replicates() -> None:
     assert list(rows[0])[:2] == ["seed", "n_robots"]
 
 
-def test_bad_values_are_error_rows_like_the_cli(cli: Path, tmp_path: Path) -> None:
-    grid = {"sim.dt": [0.01, -1], "sim.steps": [20]}
+def test_bad_values_are_refused_like_the_cli(cli: Path, tmp_path: Path) -> None:
+    with pytest.raises(formation.ScenarioError, match=r"grid\['sim.dt'\] = -1: .*sim.dt.*must be > 0"):
+        formation.sweep(TEST08, grid={"sim.dt": [0.01, -1]}, steps=20, frame=False)
+    _, _, run = cli_sweep(cli, tmp_path / "e.csv", "--set", "sim.dt=0.01,-1", "--steps", "20")
+    assert run.returncode == 2 and "sim.dt=-1" in run.stderr
+
+
+def test_impossible_combinations_are_error_rows_like_the_cli(cli: Path, tmp_path: Path) -> None:
+    grid = {"links.vehicle.d0": [5, 50], "links.vehicle.d1": [100, 20], "sim.steps": [20]}
     rows = formation.sweep(TEST08, grid=grid, seeds=2, frame=False)
-    assert [r["error"] == "" for r in rows] == [True, True, False, False]
-    bad = rows[2]
-    assert "sim.dt" in bad["error"] and "must be > 0" in bad["error"]
+    assert [r["error"] == "" for r in rows] == [True] * 6 + [False] * 2
+    bad = rows[6]
+    assert "links.vehicle.d1" in bad["error"]
     assert all(bad[m] is None for m in METRIC_NAMES)
-    _, cli_rows, run = cli_sweep(cli, tmp_path / "e.csv", "--set", "sim.dt=0.01,-1", "--set", "sim.steps=20", "--seeds", "2")
+    sets = ["--set", "links.vehicle.d0=5,50", "--set", "links.vehicle.d1=100,20", "--set", "sim.steps=20"]
+    _, cli_rows, run = cli_sweep(cli, tmp_path / "e.csv", *sets, "--seeds", "2")
     assert run.returncode == 1
     # Same rows, the error messages included.
     assert_rows_match_cli(cli_rows, rows)

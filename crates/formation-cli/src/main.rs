@@ -1,7 +1,8 @@
 //! `formation-cli`: batch runs of formation scenarios (README.md, docs/ARCHITECTURE.md).
 //!
 //! A thin binary over `formation-core`. Exit codes: 0 success, 1 a failure that is not the
-//! input's fault, 2 bad input (one line naming the file, key or pixel), 130 interrupted.
+//! input's fault, 2 bad input (one line naming the file, key or pixel; a usage error as clap
+//! words it, with its suggestions), 130 interrupted.
 
 mod output;
 mod render;
@@ -19,7 +20,7 @@ use clap::{Args, Parser, Subcommand};
 
 /// Multi-robot formation control with artificial potential fields.
 #[derive(Debug, Parser)]
-#[command(name = "formation-cli", version, about)]
+#[command(name = "formation-cli", version, about, arg_required_else_help = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -112,10 +113,10 @@ fn main() -> ExitCode {
             let _ = e.print();
             return ExitCode::SUCCESS;
         }
+        // A usage error in clap's own words, suggestions and usage line included; bare
+        // `formation-cli` prints the help. Both on stderr, exit 2.
         Err(e) => {
-            let text = e.to_string();
-            let line = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("invalid arguments");
-            eprintln!("{} (see --help)", line.trim());
+            let _ = e.print();
             return ExitCode::from(2);
         }
     };

@@ -1,10 +1,64 @@
-//! Output files that are complete or absent: written to a temporary sibling, then renamed.
-//! Also stdout writing that treats a closed pipe as the reader's choice, not an error.
+//! Output files that are complete or absent: checked before a run starts, written to a
+//! temporary sibling, then renamed. Also stdout writing that treats a closed pipe as the
+//! reader's choice, not an error.
 
 use std::io::Write;
 use std::path::Path;
 
 use anyhow::Context;
+
+use crate::Failure;
+
+/// An output a command was asked to write: its flag, path and the extension its format needs.
+pub struct Output<'a> {
+    /// The flag, e.g. `--png`.
+    pub flag: &'static str,
+    /// The path given.
+    pub path: &'a Path,
+    /// The extension the format is written with, e.g. `png`.
+    pub ext: &'static str,
+}
+
+/// Checks every output before any work: each path's extension names its format (exit 2),
+/// and each can be created in its folder (exit 1, as any output that cannot be written).
+/// Every format has its own extension and flag, so no path can be given to two flags.
+pub fn check_outputs(outputs: &[Output<'_>]) -> Result<(), Failure> {
+    for o in outputs {
+        let ext = o.path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !ext.eq_ignore_ascii_case(o.ext) {
+            return Err(Failure::Input(format!(
+                "{} {}: writes {} data; name the file *.{}",
+                o.flag,
+                o.path.display(),
+                o.ext.to_uppercase(),
+                o.ext
+            )));
+        }
+        check_writable(o.path)?;
+    }
+    Ok(())
+}
+
+/// Fails before the first run, not after the last, when `out` cannot be created (exit 1,
+/// like any output file that cannot be written).
+pub fn check_writable(out: &Path) -> Result<(), Failure> {
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = match out.file_name() {
+        Some(n) if !out.is_dir() => n.to_string_lossy().into_owned(),
+        _ => return Err(Failure::Other(anyhow::anyhow!("{}: cannot write: not a file name", out.display()))),
+    };
+    let probe = dir.join(format!(".{name}.probe-{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(Failure::Other(anyhow::anyhow!("{}: cannot write: {e}", out.display()))),
+    }
+}
 
 /// Writes `path` atomically with `fill`, which gets a buffered writer.
 pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> anyhow::Result<()> {

@@ -8,7 +8,7 @@ use formation_core::Simulation;
 use formation_core::record::Recording;
 use formation_core::render::{Frame, GifEncoder, LinkKind, Map, Renderer, Scene, Tracks, encode_png};
 
-use crate::output::write_atomic;
+use crate::output::{Output, check_outputs, write_atomic};
 use crate::{Failure, interrupted};
 
 /// Widths (px) a figure may have.
@@ -35,6 +35,13 @@ pub struct FigureArgs {
 impl FigureArgs {
     fn wanted(&self) -> bool {
         self.png.is_some() || self.gif.is_some()
+    }
+
+    /// The figure files asked for, for [`crate::output::check_outputs`].
+    pub fn outputs(&self) -> Vec<Output<'_>> {
+        let png = self.png.as_deref().map(|path| Output { flag: "--png", path, ext: "png" });
+        let gif = self.gif.as_deref().map(|path| Output { flag: "--gif", path, ext: "gif" });
+        png.into_iter().chain(gif).collect()
     }
 
     /// Checks the numbers; returns the GIF cadence.
@@ -145,6 +152,7 @@ pub fn render(args: &RenderArgs) -> Result<(), Failure> {
     if !args.figures.wanted() {
         return Err(Failure::Input("render: give --png FILE.png, --gif FILE.gif or both".into()));
     }
+    check_outputs(&args.figures.outputs())?;
     let rec = Recording::read(&args.recording).map_err(|e| Failure::Input(e.to_string()))?;
     let map = rec.map.as_ref().ok_or_else(|| {
         Failure::Input(format!("{}: no /world grid: not a formation recording", args.recording.display()))

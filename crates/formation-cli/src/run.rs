@@ -7,7 +7,7 @@ use clap::Args;
 use formation_core::record::Recorder;
 use formation_core::{MetricValue, Metrics, Simulation};
 
-use crate::output::{print, write_atomic};
+use crate::output::{Output, check_outputs, print, write_atomic};
 use crate::render::{FigureArgs, Figures};
 use crate::{Failure, ScenarioArgs, interrupted, pool};
 
@@ -19,7 +19,7 @@ pub struct RunArgs {
     /// Steps to run (overrides `sim.steps`).
     #[arg(long)]
     steps: Option<u64>,
-    /// Seed (overrides `sim.seed`).
+    /// Seed (overrides `sim.seed`; any u64, also beyond the 2^63 − 1 a TOML file can hold).
     #[arg(long)]
     seed: Option<u64>,
     /// Worker threads (default: all cores).
@@ -46,13 +46,22 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     if let Some(s) = args.steps {
         overrides.push(("sim.steps".into(), s.to_string()));
     }
-    if let Some(s) = args.seed {
-        overrides.push(("sim.seed".into(), s.to_string()));
-    }
     if args.record_every == 0 {
         return Err(Failure::Input("--record-every must be at least 1".into()));
     }
-    let mut sim = formation_core::load(&args.scenario.scenario, &overrides)?;
+    let files = [(args.metrics.as_deref(), "--metrics", "json"), (args.trajectory.as_deref(), "--trajectory", "csv")];
+    let files = files.into_iter().chain([(args.record.as_deref(), "--record", "mcap")]);
+    let mut outputs: Vec<Output<'_>> =
+        files.filter_map(|(p, flag, ext)| p.map(|path| Output { flag, path, ext })).collect();
+    outputs.extend(args.figures.outputs());
+    check_outputs(&outputs)?;
+    let mut scenario = formation_core::Scenario::from_file(&args.scenario.scenario, &overrides)
+        .map_err(formation_core::Error::from)?;
+    // Set after parsing: a TOML integer stops at 2^63 − 1, a seed does not.
+    if let Some(s) = args.seed {
+        scenario.sim.seed = s;
+    }
+    let mut sim = Simulation::new(&scenario)?;
     for w in sim.warnings() {
         eprintln!("warning: {w}");
     }
@@ -133,10 +142,24 @@ fn trajectory_rows(sim: &Simulation, buf: &mut Vec<u8>) {
 /// The human summary: one line of sizes and speed, then the metrics.
 pub fn summary(name: &str, m: &Metrics) -> String {
     let rate = if m.wall_time_s > 0.0 { m.steps as f64 / m.wall_time_s } else { 0.0 };
-    let mut s = format!(
-        "{name}: {} robots ({} followers), {} steps, {:.2} s simulated in {:.3} s ({rate:.0} steps/s)\n",
-        m.n_robots, m.n_followers, m.steps, m.sim_time_s, m.wall_time_s
+    let head = format!("{:.2} s simulated in {:.3} s ({rate:.0} steps/s)", m.sim_time_s, m.wall_time_s);
+    summary_with(name, &head, m)
+}
+
+/// The summary of a live run that lasted `elapsed` seconds: how long it ran, and what share
+/// of that the stepping took.
+pub fn summary_live(name: &str, m: &Metrics, elapsed: f64) -> String {
+    let busy = if elapsed > 0.0 { 100.0 * m.wall_time_s / elapsed } else { 0.0 };
+    let head = format!(
+        "{:.2} s simulated live over {elapsed:.2} s (stepping took {:.3} s, {busy:.1} % of it)",
+        m.sim_time_s, m.wall_time_s
     );
+    summary_with(name, &head, m)
+}
+
+/// The first line (sizes, then `head`) and the metrics.
+fn summary_with(name: &str, head: &str, m: &Metrics) -> String {
+    let mut s = format!("{name}: {} robots ({} followers), {} steps, {head}\n", m.n_robots, m.n_followers, m.steps);
     for (k, v) in m.entries() {
         if matches!(k, "n_robots" | "n_followers" | "steps" | "sim_time_s" | "wall_time_s") {
             continue;

@@ -2,10 +2,13 @@
 //! replicated over `--seeds K` seeds, one run a core, one CSV (or JSON lines) row a run
 //! (docs/ARCHITECTURE.md).
 //!
-//! Everything the user typed is checked before the first run: the `--set` syntax, that every
-//! key names a scenario key, and that the scenario (and its world, when it is shared) loads.
-//! A value that the scenario refuses is not bad input of the whole sweep but an error row:
-//! the other runs go on, every row is written, and the exit code is 1. Rows come out in a
+//! Everything the user typed is checked before the first run: the `--set` syntax (lists and
+//! `start:stop:step` ranges), that every key names a scenario key, that every value loads
+//! when set alone, and that the scenario (and its world, when it is shared) loads. A point
+//! that fails only in combination (d0 of one axis beyond d1 of another), or whose world does
+//! not load, is an error row: the other runs go on, every row is written, and the exit code
+//! is 1. With `--seeds K > 1` over a scenario that draws nothing at random a warning says
+//! that the seeds' rows will be identical. Rows come out in a
 //! stable order, whatever the thread count: parameter points in `--set` order (the first key
 //! varies slowest), and within a point the seeds `base, base + 1, …, base + K − 1`, `base`
 //! being the point's `sim.seed`.
@@ -22,7 +25,7 @@ use formation_core::{MetricValue, Metrics, Scenario, Simulation};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::output::{print, write_atomic};
+use crate::output::{check_writable, print, write_atomic};
 use crate::{Failure, interrupted, pool};
 
 /// Arguments of `sweep`.
@@ -30,8 +33,10 @@ use crate::{Failure, interrupted, pool};
 pub struct SweepArgs {
     /// The scenario file (TOML).
     scenario: PathBuf,
-    /// A swept key and its values, e.g. `links.vehicle.xi=0.05,0.2,0.4` (repeatable; the
-    /// runs are the Cartesian product). Commas inside `[...]`, `{...}` or quotes do not split.
+    /// A swept key and its values, e.g. `links.vehicle.xi=0.05,0.2,0.4` or a range
+    /// `sim.kappa=1:3:0.5` (start:stop:step, stop included; ranges and values mix, `0,1:3:1`)
+    /// (repeatable; the runs are the Cartesian product). Commas inside `[...]`, `{...}` or
+    /// quotes do not split.
     #[arg(long = "set", value_name = "KEY=V1,V2,...")]
     set: Vec<String>,
     /// Replicates of every parameter point; replicate k uses seed `sim.seed + k`.
@@ -179,6 +184,14 @@ fn plan(args: &SweepArgs) -> Result<Plan, Failure> {
         if !has_key(&effective, &axis.key) {
             check_key(&args.scenario, axis)?;
         }
+        check_values(&args.scenario, &fixed, axis)?;
+    }
+    if args.seeds > 1 && !base.uses_seed() && !axes.iter().any(|a| seeded(&a.key)) {
+        eprintln!(
+            "warning: --seeds {}: the scenario draws nothing at random (no random forces, sonar noise or \
+             random layout), so every seed of a point gives the same row",
+            args.seeds
+        );
     }
     // Load the world once and share it, unless a run's world depends on a swept key.
     let world = if axes.iter().any(|a| changes_world(&a.key)) {
@@ -202,17 +215,58 @@ fn parse_axis(kv: &str) -> Result<Axis, Failure> {
     if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
         return Err(Failure::Input(format!("--set {kv}: expected a dotted scenario key before `=`")));
     }
-    let values = split_values(list)
-        .into_iter()
-        .map(|text| {
-            let text = text.trim();
-            if text.is_empty() {
-                return Err(Failure::Input(format!("--set {kv}: empty value in the list")));
-            }
-            Ok(Value { text: text.to_string(), toml: toml_value(text) })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut values = Vec::new();
+    for text in split_values(list) {
+        let text = text.trim();
+        if text.is_empty() {
+            return Err(Failure::Input(format!("--set {kv}: empty value in the list")));
+        }
+        match range(text) {
+            Some(Ok(points)) => values.extend(points.into_iter().map(|t| Value { toml: toml_value(&t), text: t })),
+            Some(Err(why)) => return Err(Failure::Input(format!("--set {kv}: {text}: {why}"))),
+            None => values.push(Value { text: text.to_string(), toml: toml_value(text) }),
+        }
+    }
     Ok(Axis { key: key.to_string(), values })
+}
+
+/// Most points a range may expand to.
+const RANGE_MAX: usize = 100_000;
+
+/// `start:stop:step`, inclusive of `stop` (within a millionth of a step), as the values
+/// `start + k·step` (no accumulated rounding), integers when all three are; `None` when
+/// `text` is not three numbers joined by colons.
+fn range(text: &str) -> Option<Result<Vec<String>, String>> {
+    let parts: Vec<&str> = text.split(':').map(str::trim).collect();
+    let [a, b, c] = parts.as_slice() else { return None };
+    if let (Ok(start), Ok(stop), Ok(step)) = (a.parse::<i64>(), b.parse::<i64>(), c.parse::<i64>()) {
+        if step == 0 || (stop - start).signum() * step.signum() < 0 {
+            return Some(Err("the step must be non-zero and go from start toward stop".into()));
+        }
+        let n = (stop - start) / step + 1;
+        if n as usize > RANGE_MAX {
+            return Some(Err(format!("{n} values, more than {RANGE_MAX}")));
+        }
+        return Some(Ok((0..n).map(|k| (start + k * step).to_string()).collect()));
+    }
+    let (Ok(start), Ok(stop), Ok(step)) = (a.parse::<f64>(), b.parse::<f64>(), c.parse::<f64>()) else { return None };
+    if ![start, stop, step].iter().all(|v| v.is_finite()) {
+        return Some(Err("start, stop and step must be finite".into()));
+    }
+    let span = (stop - start) / step;
+    if step == 0.0 || span < -1e-6 {
+        return Some(Err("the step must be non-zero and go from start toward stop".into()));
+    }
+    let n = (span + 1e-6).floor() + 1.0;
+    if n > RANGE_MAX as f64 {
+        return Some(Err(format!("{n} values, more than {RANGE_MAX}")));
+    }
+    // As many decimals as the inputs have (0.1 · 3 prints 0.3), at least one so that the
+    // value stays a float; shortest round-trip text where an input has an exponent.
+    let decimals = parts.iter().map(|p| p.split_once('.').map_or(0, |(_, f)| f.len())).max().unwrap_or(0).max(1);
+    let exponent = parts.iter().any(|p| p.contains(['e', 'E']));
+    let float = |v: f64| if exponent { format!("{v:?}") } else { format!("{v:.decimals$}") };
+    Some(Ok((0..n as u64).map(|k| float(start + k as f64 * step)).collect()))
 }
 
 /// Splits at the commas that are not inside brackets, braces or quotes.
@@ -275,6 +329,25 @@ fn check_key(scenario: &Path, axis: &Axis) -> Result<(), Failure> {
         // Loads, or a known key with a value the scenario refuses: an error row later.
         _ => Ok(()),
     }
+}
+
+/// Every value of `axis`, set alone over the unswept scenario, must load: a value the
+/// scenario refuses is bad input of the sweep (exit 2) before any run. Values that fail only
+/// in combination with another axis's are error rows.
+fn check_values(scenario: &Path, fixed: &[(String, String)], axis: &Axis) -> Result<(), Failure> {
+    for v in &axis.values {
+        let mut o = fixed.to_vec();
+        o.push((axis.key.clone(), v.text.clone()));
+        if let Err(e) = Scenario::from_file(scenario, &o) {
+            return Err(Failure::Input(format!("--set {}={}: {e}", axis.key, v.text)));
+        }
+    }
+    Ok(())
+}
+
+/// Whether sweeping `key` can make the random streams matter (random forces, noise, layout).
+fn seeded(key: &str) -> bool {
+    key == "random" || key.starts_with("random.") || key.starts_with("sonar.noise") || key.starts_with("team")
 }
 
 /// Whether a run's world depends on `key` (then every run loads its own).
@@ -452,30 +525,10 @@ impl Cell<'_> {
     }
 }
 
-/// A CSV field, quoted when it holds a comma, a quote or a line break.
+/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180). By hand:
+/// the rows are written whole from known cells, and this one rule is all a CSV crate would do.
 fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
-}
-
-/// Fails before the first run, not after the last, when `out` cannot be created (exit 1,
-/// like any output file that cannot be written).
-fn check_writable(out: &Path) -> Result<(), Failure> {
-    let dir = match out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = match out.file_name() {
-        Some(n) if !out.is_dir() => n.to_string_lossy().into_owned(),
-        _ => return Err(Failure::Other(anyhow::anyhow!("{}: cannot write: not a file name", out.display()))),
-    };
-    let probe = dir.join(format!(".{name}.probe-{}", std::process::id()));
-    match std::fs::File::create(&probe) {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&probe);
-            Ok(())
-        }
-        Err(e) => Err(Failure::Other(anyhow::anyhow!("{}: cannot write: {e}", out.display()))),
-    }
 }
 
 /// A progress bar with ETA on stderr; hidden when stderr is not a terminal.
@@ -496,6 +549,24 @@ fn progress_bar(len: u64) -> ProgressBar {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ranges_include_stop_without_drift() {
+        let r = |t: &str| range(t).unwrap().unwrap();
+        assert_eq!(r("1:3:0.5"), ["1.0", "1.5", "2.0", "2.5", "3.0"]);
+        // 0.1 steps: 0.1 · k, not a running sum, printed to the inputs' decimals; 0.3 is kept.
+        assert_eq!(r("0:0.3:0.1"), ["0.0", "0.1", "0.2", "0.3"]);
+        assert_eq!(r("0:0.25:0.125"), ["0.000", "0.125", "0.250"]);
+        assert_eq!(r("0:2e-1:1e-1"), ["0.0", "0.1", "0.2"]);
+        assert_eq!(r("10:0:-5"), ["10", "5", "0"]);
+        assert_eq!(r("1:4:2"), ["1", "3"]);
+        assert!(range("1:3:0").unwrap().is_err() && range("3:1:1").unwrap().is_err());
+        assert!(range("0:1e9:1e-3").unwrap().is_err(), "too many values");
+        assert!(range("a:b:c").is_none() && range("[1, 2]").is_none() && range("1:2").is_none());
+        let axis = parse_axis("sim.kappa=0,1:2:0.5").unwrap();
+        let texts: Vec<&str> = axis.values.iter().map(|v| v.text.as_str()).collect();
+        assert_eq!(texts, ["0", "1.0", "1.5", "2.0"]);
+    }
 
     #[test]
     fn values_split_at_top_level_commas() {

@@ -16,6 +16,19 @@ pub enum WorldError {
         /// What the operating system said.
         source: std::io::Error,
     },
+    /// A file a scenario key names could not be read: the key, the value as written, and
+    /// the path it resolved to.
+    #[error("`{key}` = \"{given}\": cannot read {}: {source}", path.display())]
+    Named {
+        /// The dotted key, e.g. `world.map`.
+        key: &'static str,
+        /// The value as the scenario gives it.
+        given: String,
+        /// The path it resolved to (absolute where the working directory is known).
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
     /// The file was read but its content is malformed.
     #[error("{path}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
     Format {
@@ -42,6 +55,10 @@ pub enum WorldError {
     #[error("{0}")]
     Geometry(String),
 }
+
+/// What a scenario's name in errors ends with when `KEY=VALUE` overrides were applied
+/// (`test08.toml (with --set)`).
+pub const WITH_OVERRIDES: &str = " (with --set)";
 
 /// Errors raised while reading or validating a scenario file.
 #[derive(Debug, thiserror::Error)]

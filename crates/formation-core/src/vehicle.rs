@@ -8,7 +8,16 @@
 //! holonomic robot; the heading is left to its internal dynamics (it aligns with the HP's
 //! velocity while translating, thesis 2.4).
 
-use crate::scenario::RobotKind;
+/// Robot kind (`robots.kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum RobotKind {
+    /// Unit-mass double integrator (2.10).
+    #[default]
+    Holonomic,
+    /// Differential drive steered through the holonomic point (2.21).
+    Differential,
+}
 
 /// Optional wheeled-robot limits (0 = off), applied after the linearising control.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

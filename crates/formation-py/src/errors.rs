@@ -4,10 +4,12 @@
 //! `ValueError`s (bad configuration is a bad value). A scenario or map file that does not
 //! exist raises the builtin `FileNotFoundError` (other I/O failures the matching `OSError`
 //! subclass), with `filename` set, so that `except FileNotFoundError` works as everywhere
-//! else in Python.
+//! else in Python. Every one of them carries `key`, `path`, `line` and `pixel` attributes,
+//! `None` where the error does not say.
 
 use std::path::Path;
 
+use formation_core::error::WITH_OVERRIDES;
 use formation_core::{Error, ScenarioError, WorldError};
 use pyo3::exceptions::{PyException, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -76,6 +78,59 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
+/// Where in the input an error lies, as the exception's attributes: `key` (the dotted
+/// scenario key), `path` (the file), `line` (1-based) and `pixel` (`(x, y)` from the
+/// top-left), each `None` where the error does not say.
+#[derive(Default)]
+struct Place {
+    key: Option<String>,
+    path: Option<String>,
+    line: Option<usize>,
+    pixel: Option<(u32, u32)>,
+}
+
+impl Place {
+    fn of_scenario(e: &ScenarioError) -> Self {
+        // The file, without the note that overrides were applied.
+        let file = |f: &str| Some(f.strip_suffix(WITH_OVERRIDES).unwrap_or(f).to_string());
+        match e {
+            ScenarioError::Io { path, .. } => Self { path: Some(path.display().to_string()), ..Self::default() },
+            ScenarioError::Parse { file: f, line, .. } => Self { path: file(f), line: *line, ..Self::default() },
+            ScenarioError::Invalid { file: f, key, .. } => {
+                Self { key: Some(key.clone()), path: file(f), ..Self::default() }
+            }
+            ScenarioError::Override(_) => Self::default(),
+        }
+    }
+
+    fn of_world(e: &WorldError) -> Self {
+        let path = |p: &Path| Some(p.display().to_string());
+        match e {
+            WorldError::Io { path: p, .. } => Self { path: path(p), ..Self::default() },
+            WorldError::Named { key, path: p, .. } => {
+                Self { key: Some(key.to_string()), path: path(p), ..Self::default() }
+            }
+            WorldError::Format { path: p, line, .. } => Self { path: path(p), line: *line, ..Self::default() },
+            WorldError::Pixel { path: p, x, y, .. } => Self { path: path(p), pixel: Some((*x, *y)), ..Self::default() },
+            WorldError::Geometry(_) => Self::default(),
+        }
+    }
+
+    /// Sets the attributes on the exception `err` carries.
+    fn attach(self, py: Python<'_>, err: PyErr) -> PyErr {
+        let value = err.value(py);
+        let set = || -> PyResult<()> {
+            value.setattr("key", self.key)?;
+            value.setattr("path", self.path)?;
+            value.setattr("line", self.line)?;
+            value.setattr("pixel", self.pixel)
+        };
+        // An exception object always takes attributes; if it did not, the message still names the place.
+        let _ = set();
+        err
+    }
+}
+
 /// An instance of one of our classes, or a plain `ValueError` before the module is set up
 /// (which cannot happen once `import` has succeeded).
 fn raise(py: Python<'_>, class: &PyOnceLock<Py<PyType>>, message: String) -> PyErr {
@@ -87,7 +142,7 @@ fn raise(py: Python<'_>, class: &PyOnceLock<Py<PyType>>, message: String) -> PyE
 
 /// An `OSError` of the subclass matching `source` (e.g. `FileNotFoundError`), with `errno`,
 /// `strerror` and `filename` set when the operating system gave a code.
-fn os_error(py: Python<'_>, path: &Path, source: std::io::Error) -> PyErr {
+fn os_error(py: Python<'_>, path: &Path, source: &std::io::Error) -> PyErr {
     let class = PyErr::from(std::io::Error::from(source.kind())).get_type(py);
     let class = if class.is_subclass_of::<PyOSError>().unwrap_or(false) { class } else { py.get_type::<PyOSError>() };
     match source.raw_os_error() {
@@ -101,14 +156,23 @@ fn os_error(py: Python<'_>, path: &Path, source: std::io::Error) -> PyErr {
     }
 }
 
-/// Maps a core error onto the exception tree.
+/// Maps a core error onto the exception tree; every exception carries its [`Place`].
 pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
     match error {
-        Error::Scenario(ScenarioError::Io { path, source }) | Error::World(WorldError::Io { path, source }) => {
-            os_error(py, &path, source)
+        Error::Scenario(e) => {
+            let err = match &e {
+                ScenarioError::Io { path, source } => os_error(py, path, source),
+                e => raise(py, &SCENARIO_ERROR, e.to_string()),
+            };
+            Place::of_scenario(&e).attach(py, err)
         }
-        Error::Scenario(e) => raise(py, &SCENARIO_ERROR, e.to_string()),
-        Error::World(e) => raise(py, &WORLD_ERROR, e.to_string()),
+        Error::World(e) => {
+            let err = match &e {
+                WorldError::Io { path, source } | WorldError::Named { path, source, .. } => os_error(py, path, source),
+                e => raise(py, &WORLD_ERROR, e.to_string()),
+            };
+            Place::of_world(&e).attach(py, err)
+        }
         Error::Command(message) => PyValueError::new_err(message),
     }
 }

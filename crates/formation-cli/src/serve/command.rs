@@ -164,10 +164,12 @@ pub fn serve(args: &ServeArgs) -> Result<(), Failure> {
 
     let pace = Pace { speed: args.speed, rate: args.rate };
     let looping = hub.clone();
+    let started = Instant::now();
     let sim = pool.install(move || {
         live::run(&mut sim, &looping, &inputs, pace);
         sim
     });
+    let elapsed = started.elapsed().as_secs_f64();
 
     // Ctrl-C: sessions close their sockets, listeners stop.
     hub.shutdown.store(true, Ordering::Relaxed);
@@ -177,6 +179,6 @@ pub fn serve(args: &ServeArgs) -> Result<(), Failure> {
     }
     let _ = ws_thread.join();
     let _ = page_thread.join();
-    print(&crate::run::summary(&name, &sim.metrics()));
+    print(&crate::run::summary_live(&name, &sim.metrics(), elapsed));
     Err(Failure::Interrupted)
 }

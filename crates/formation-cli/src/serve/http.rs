@@ -1,6 +1,9 @@
 //! The bundled page, served over plain HTTP/1.1 (GET and HEAD only, one request a
 //! connection): `/` (the page), `/app.js`, `/config.json` (the WebSocket port) and
 //! `/world.json` (the `/world` grid message). The files are compiled in: no build step.
+//!
+//! By hand, not a server crate: four compiled-in files, GET and HEAD, one request a
+//! connection; tiny_http or hyper would bring a whole server stack for that.
 
 use std::io::{Read, Write};
 use std::net::TcpStream;

@@ -19,7 +19,6 @@
 //! fixed level on one thread and the wall-clock time is not recorded, so the same run
 //! writes the same bytes.
 
-mod base64;
 mod error;
 pub mod message;
 mod reader;

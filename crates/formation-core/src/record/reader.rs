@@ -3,9 +3,12 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use base64::Engine as _;
+use base64::engine::general_purpose::STANDARD as BASE64;
+
 use super::message::{Grid, LinePrimitive, SceneUpdate};
 use super::writer::GRID_FIELDS;
-use super::{METADATA, base64, topic};
+use super::{METADATA, topic};
 use crate::render::{Disc, Link, Map, MapCell, Scene};
 use crate::scenario::Scenario;
 
@@ -45,6 +48,17 @@ impl Recording {
     /// Reads a recording held in memory; `path` names it in errors.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, super::RecordError> {
         let r = Reading { path: path.into() };
+        // A file cut short (a copy interrupted, a disk filled) starts as MCAP but lacks the
+        // closing magic; say so rather than what the record parser trips on.
+        if bytes.starts_with(mcap::MAGIC) && !bytes.ends_with(mcap::MAGIC) {
+            return Err(super::RecordError::Format {
+                path: path.into(),
+                message: format!(
+                    "truncated: an MCAP file of {} bytes without its end (was the copy or the run cut short?)",
+                    bytes.len()
+                ),
+            });
+        }
         let mut metadata = BTreeMap::new();
         for record in mcap::read::LinearReader::new(bytes).map_err(|e| r.mcap(e))? {
             if let mcap::records::Record::Metadata(m) = record.map_err(|e| r.mcap(e))?
@@ -176,7 +190,7 @@ fn robots_of(update: &SceneUpdate, t: u64) -> Result<Scene, String> {
 
 /// The map of a `/world` grid: the `occupancy` field, 0 free, 1–100 occupied, else unknown.
 fn map_of(grid: &Grid) -> Result<Map, String> {
-    let data = base64::decode(&grid.data).ok_or("`data` is not base64")?;
+    let data = BASE64.decode(&grid.data).map_err(|e| format!("`data` is not base64: {e}"))?;
     let offset = grid
         .fields
         .iter()

@@ -154,5 +154,15 @@ fn unwritable_targets_and_foreign_files_are_errors() {
     assert!(matches!(e, RecordError::Mcap { .. }), "{e}");
     assert!(e.to_string().contains("junk.mcap"));
     assert!(matches!(Recording::read(&dir.join("absent.mcap")), Err(RecordError::Io { .. })));
+    // A recording cut anywhere after its opening magic says it is truncated.
+    let whole = dir.join("whole.mcap");
+    let mut rec = Recorder::create(&whole, &sim).unwrap();
+    rec.record(&sim).unwrap();
+    rec.finish().unwrap();
+    let bytes = std::fs::read(&whole).unwrap();
+    for cut in [mcap::MAGIC.len() + 1, bytes.len() / 2, bytes.len() - 1] {
+        let e = Recording::from_bytes(&bytes[..cut], &dir.join("cut.mcap")).unwrap_err();
+        assert!(e.to_string().contains("cut.mcap: truncated"), "cut at {cut}: {e}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -6,6 +6,8 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use base64::Engine as _;
+use base64::engine::general_purpose::STANDARD as BASE64;
 use serde::Serialize;
 
 use super::error::RecordError;
@@ -14,7 +16,7 @@ use super::message::{
     LinePrimitive, PackedElementField, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Time, UINT8,
     Vector2, Vector3,
 };
-use super::{FRAME, METADATA, base64, schema, topic};
+use super::{FRAME, METADATA, schema, topic};
 use crate::Simulation;
 use crate::metrics::MetricValue;
 use crate::render::palette as pal;
@@ -428,6 +430,6 @@ pub fn world_grid(sim: &Simulation, t: Time) -> Grid {
             .enumerate()
             .map(|(k, name)| PackedElementField { name: (*name).into(), offset: k as u32, kind: UINT8 })
             .collect(),
-        data: base64::encode(&data),
+        data: BASE64.encode(&data),
     }
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::Scenario;
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, WITH_OVERRIDES};
 
 impl Scenario {
     /// Reads, overrides and validates a scenario file; relative paths resolve against its folder.
@@ -29,7 +29,7 @@ impl Scenario {
         };
         if !overrides.is_empty() {
             let table: toml::Table = toml::from_str(text).map_err(parse_error)?;
-            return Self::from_table(table, &format!("{name} (with --set)"), base_dir, overrides);
+            return Self::from_table(table, &format!("{name}{WITH_OVERRIDES}"), base_dir, overrides);
         }
         // Straight from the text, so that errors carry line numbers.
         let mut scenario: Scenario = toml::from_str(text).map_err(parse_error)?;

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::potential::{Bump, LinkParams, PotentialKind};
 
+pub use crate::vehicle::RobotKind;
 pub use crate::world::placement::Layout;
 pub use load::apply_override;
 
@@ -97,6 +98,13 @@ pub struct WorldConfig {
     /// What unknown cells of ROS and Moving AI maps become.
     #[serde(default)]
     pub unknown: UnknownPolicy,
+    /// Bitmaps: the largest per-channel difference from a palette colour that matches it.
+    #[serde(default = "defaults::palette_tolerance")]
+    pub palette_tolerance: u8,
+    /// Bitmaps: pixels matching no palette colour are obstacles below this luminance
+    /// (0–255) and free at or above it; absent: such a pixel is an error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<u8>,
 }
 
 /// A disc: a sphere world's boundary or one of its obstacles.
@@ -118,17 +126,6 @@ pub enum UnknownPolicy {
     Obstacle,
     /// Unknown cells are free.
     Free,
-}
-
-/// Robot kind.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum RobotKind {
-    /// Unit-mass double integrator (2.10).
-    #[default]
-    Holonomic,
-    /// Differential drive steered through the holonomic point (2.21).
-    Differential,
 }
 
 /// `[robots]`: the bodies of the leader robot and the followers.
@@ -164,6 +161,17 @@ pub struct RobotsConfig {
     /// Overrides per robot (`robot` = row in `positions`, the leader robot being 0).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub overrides: Vec<RobotOverride>,
+}
+
+impl Scenario {
+    /// Whether `sim.seed` can change a run: random forces (Test 5), sonar noise, or a
+    /// randomly placed team. Without any of them every seed gives the same bits.
+    pub fn uses_seed(&self) -> bool {
+        let random_team = self.team.as_ref().is_some_and(|t| {
+            t.layout == crate::world::placement::Layout::Random && matches!(t.followers, Followers::Count(n) if n > 0)
+        });
+        self.random.min != self.random.max || self.sonar.noise_std > 0.0 || random_team
+    }
 }
 
 impl Default for RobotsConfig {
@@ -694,6 +702,9 @@ impl Default for MetricsConfig {
 mod defaults {
     pub fn resolution() -> f64 {
         0.1
+    }
+    pub fn palette_tolerance() -> u8 {
+        crate::world::bitmap::TOLERANCE
     }
     pub fn spacing() -> f64 {
         3.0

@@ -20,7 +20,7 @@ use crate::world::bitmap::GROUP_COLOURS;
 use crate::world::distance::DistanceField;
 use crate::world::placement::place_team;
 use crate::world::plan::plan_path;
-use crate::world::{Role, World};
+use crate::world::{Palette, Role, World};
 
 /// Where a robot's start came from, to name it in errors.
 enum Source {
@@ -288,7 +288,19 @@ fn leader_path(scenario: &Scenario, world: &World, start: [f64; 2]) -> Result<Ve
 pub fn load_world(scenario: &Scenario) -> Result<World, WorldError> {
     let w = &scenario.world;
     match (&w.map, w.boundary) {
-        (Some(map), _) => World::load(&scenario.base_dir.join(map), w.resolution, w.unknown == UnknownPolicy::Obstacle),
+        (Some(map), _) => {
+            let path = scenario.base_dir.join(map);
+            let palette = Palette { tolerance: w.palette_tolerance, threshold: w.threshold };
+            World::load_with(&path, w.resolution, w.unknown == UnknownPolicy::Obstacle, &palette).map_err(|e| match e {
+                WorldError::Io { path: p, source } if p == path => WorldError::Named {
+                    key: "world.map",
+                    given: map.display().to_string(),
+                    path: std::path::absolute(&path).unwrap_or(path),
+                    source,
+                },
+                e => e,
+            })
+        }
         (None, Some(b)) => {
             let disc = |d: &crate::scenario::DiscConfig| Disc { center: d.center, radius: d.radius };
             let sphere = SphereWorld::new(disc(&b), scenario.obstacles.disc.iter().map(disc).collect())?;

@@ -1,18 +1,64 @@
 //! Bitmap worlds (thesis 4.1, 4.3): black pixels are obstacles, white free, a red pixel
 //! the leader, green pixels followers, and further colours groups (Test 6).
 //!
-//! Colours match the palette when every channel is within [`TOLERANCE`] of it, so that
-//! images saved by editors that nudge colours still load; anything else is an error naming
-//! the pixel. Alpha is ignored. Robots stand on free space. Pixel `(x, y)` counts from the
-//! top-left; its world centre is `((x + ½) h, (H − y − ½) h)` (y up).
+//! A pixel takes the nearest palette colour whose every channel is within the tolerance
+//! ([`Palette::tolerance`], default [`TOLERANCE`]), so that images saved by editors that nudge
+//! colours still load. Anything else is an error naming the pixel, unless the palette has a
+//! [`Palette::threshold`]: then it is an obstacle when its luminance is below the threshold
+//! and free otherwise (grey or anti-aliased maps). Alpha is ignored. Robots stand on free
+//! space. Pixel `(x, y)` counts from the top-left; its world centre is
+//! `((x + ½) h, (H − y − ½) h)` (y up).
 
 use std::path::Path;
 
 use super::grid::{Cell, RawGrid};
 use crate::error::WorldError;
 
-/// How far (per 8-bit channel) a pixel may be from a palette colour.
+/// How far (per 8-bit channel) a pixel may be from a palette colour, by default.
 pub const TOLERANCE: u8 = 10;
+
+/// How pixels map to the palette (`world.palette_tolerance`, `world.threshold`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Palette {
+    /// The largest per-channel difference from a palette colour that still matches it.
+    pub tolerance: u8,
+    /// Pixels that match no palette colour: obstacle below this luminance (0–255,
+    /// `(299 R + 587 G + 114 B) / 1000`), free at or above it; `None`: an error.
+    pub threshold: Option<u8>,
+}
+
+impl Default for Palette {
+    fn default() -> Self {
+        Self { tolerance: TOLERANCE, threshold: None }
+    }
+}
+
+/// What a pixel stands for.
+enum Pixel {
+    Obstacle,
+    Free,
+    Robot(Role),
+}
+
+impl Palette {
+    /// The nearest palette colour within the tolerance, else the threshold's reading.
+    fn classify(&self, p: [u8; 3]) -> Option<Pixel> {
+        let named = [([0, 0, 0], Pixel::Obstacle), ([255, 255, 255], Pixel::Free)].into_iter();
+        let robots = [([255, 0, 0], Role::Leader), ([0, 255, 0], Role::Follower)].into_iter();
+        let groups = GROUP_COLOURS.iter().enumerate().map(|(g, (_, c))| (*c, Role::Group(g as u8)));
+        let candidates = named.chain(robots.chain(groups).map(|(c, r)| (c, Pixel::Robot(r))));
+        let within = |c: [u8; 3]| p.iter().zip(c).all(|(&a, b)| a.abs_diff(b) <= self.tolerance);
+        let distance = |c: [u8; 3]| p.iter().zip(c).map(|(&a, b)| u32::from(a.abs_diff(b)).pow(2)).sum::<u32>();
+        // The first of equally near colours wins (palette order), so the choice is fixed.
+        let nearest = candidates.filter(|(c, _)| within(*c)).min_by_key(|(c, _)| distance(*c));
+        nearest.map(|(_, px)| px).or_else(|| {
+            self.threshold.map(|t| {
+                let luma = (299 * u32::from(p[0]) + 587 * u32::from(p[1]) + 114 * u32::from(p[2])) / 1000;
+                if luma < u32::from(t) { Pixel::Obstacle } else { Pixel::Free }
+            })
+        })
+    }
+}
 
 /// The group colours of hierarchical worlds, in palette order.
 pub const GROUP_COLOURS: [(&str, [u8; 3]); 5] = [
@@ -54,12 +100,8 @@ pub struct Bitmap {
     pub spawns: Vec<Spawn>,
 }
 
-fn near(p: [u8; 3], c: [u8; 3]) -> bool {
-    p.iter().zip(c).all(|(&a, b)| a.abs_diff(b) <= TOLERANCE)
-}
-
 /// Loads a PNG, BMP or PPM/PGM bitmap at `resolution` metres per pixel.
-pub fn load_bitmap(path: &Path, resolution: f64) -> Result<Bitmap, WorldError> {
+pub fn load_bitmap(path: &Path, resolution: f64, palette: &Palette) -> Result<Bitmap, WorldError> {
     let bytes = std::fs::read(path).map_err(|source| WorldError::Io { path: path.into(), source })?;
     let img = image::load_from_memory(&bytes)
         .map_err(|e| WorldError::Format {
@@ -78,27 +120,26 @@ pub fn load_bitmap(path: &Path, resolution: f64) -> Result<Bitmap, WorldError> {
         for x in 0..w {
             let p = img.get_pixel(x, y).0;
             let cell = &mut cells[((h - 1 - y) * w + x) as usize];
-            let role = if near(p, [0, 0, 0]) {
-                *cell = Cell::Occupied;
-                continue;
-            } else if near(p, [255, 255, 255]) {
-                continue;
-            } else if near(p, [255, 0, 0]) {
-                Role::Leader
-            } else if near(p, [0, 255, 0]) {
-                Role::Follower
-            } else if let Some(g) = GROUP_COLOURS.iter().position(|(_, c)| near(p, *c)) {
-                Role::Group(g as u8)
-            } else {
-                return Err(WorldError::Pixel {
-                    path: path.into(),
-                    x,
-                    y,
-                    message: format!(
-                        "colour ({}, {}, {}) is not in the palette (black, white, red, green, blue, yellow, cyan, magenta, orange)",
-                        p[0], p[1], p[2]
-                    ),
-                });
+            let role = match palette.classify(p) {
+                Some(Pixel::Obstacle) => {
+                    *cell = Cell::Occupied;
+                    continue;
+                }
+                Some(Pixel::Free) => continue,
+                Some(Pixel::Robot(role)) => role,
+                None => {
+                    return Err(WorldError::Pixel {
+                        path: path.into(),
+                        x,
+                        y,
+                        message: format!(
+                            "colour ({}, {}, {}) is not in the palette (black, white, red, green, blue, yellow, cyan, \
+                             magenta, orange) within {} a channel; raise `world.palette_tolerance` or set \
+                             `world.threshold` for a grey or anti-aliased map",
+                            p[0], p[1], p[2], palette.tolerance
+                        ),
+                    });
+                }
             };
             if role == Role::Leader && spawns.iter().any(|s: &Spawn| s.role == Role::Leader) {
                 return Err(WorldError::Pixel {
@@ -138,7 +179,7 @@ mod tests {
             (2, 2) => [0, 0, 255],
             _ => [255, 255, 255],
         });
-        let b = load_bitmap(&path, 0.5).unwrap();
+        let b = load_bitmap(&path, 0.5, &Palette::default()).unwrap();
         // The top-left pixel is the first cell of the top row (row 2 from the bottom).
         assert_eq!(b.grid.cells[2 * 4], Cell::Occupied);
         assert_eq!(b.grid.cells.iter().filter(|&&c| c == Cell::Occupied).count(), 1);
@@ -151,9 +192,27 @@ mod tests {
     #[test]
     fn foreign_colour_names_the_pixel() {
         let path = write_png("bad", 5, 5, |x, y| if (x, y) == (3, 1) { [128, 128, 128] } else { [255; 3] });
-        let e = load_bitmap(&path, 0.1).unwrap_err().to_string();
-        assert!(e.contains("pixel (3, 1)") && e.contains("(128, 128, 128)"), "{e}");
+        let e = load_bitmap(&path, 0.1, &Palette::default()).unwrap_err().to_string();
+        assert!(e.contains("pixel (3, 1)") && e.contains("(128, 128, 128)") && e.contains("world.threshold"), "{e}");
         let path = write_png("two", 5, 5, |x, _| if x < 2 { [255, 0, 0] } else { [255; 3] });
-        assert!(load_bitmap(&path, 0.1).unwrap_err().to_string().contains("second red"));
+        assert!(load_bitmap(&path, 0.1, &Palette::default()).unwrap_err().to_string().contains("second red"));
+    }
+
+    /// An anti-aliased edge: greys between black and white, and a reddish leader pixel.
+    #[test]
+    fn tolerance_and_threshold_read_grey_maps() {
+        let path =
+            write_png("aa", 6, 1, |x, _| [[0; 3], [60; 3], [128; 3], [200; 3], [230, 20, 25], [255; 3]][x as usize]);
+        let strict = load_bitmap(&path, 0.1, &Palette::default()).unwrap_err().to_string();
+        assert!(strict.contains("pixel (1, 0)"), "{strict}");
+        // Within 60 a channel: (60,60,60) is black, (230,20,25) red; 128 and 200 still fail.
+        let wide = Palette { tolerance: 60, threshold: None };
+        assert!(load_bitmap(&path, 0.1, &wide).unwrap_err().to_string().contains("pixel (2, 0)"));
+        let grey = Palette { tolerance: 30, threshold: Some(128) };
+        let b = load_bitmap(&path, 0.1, &grey).unwrap();
+        let occupied: Vec<bool> = b.grid.cells.iter().map(|&c| c == Cell::Occupied).collect();
+        // 0 and 60 are dark; 128 is at the threshold, so free; the reddish pixel is the leader.
+        assert_eq!(occupied, [true, true, false, false, false, false]);
+        assert_eq!(b.spawns.iter().map(|s| (s.role, s.pixel)).collect::<Vec<_>>(), [(Role::Leader, (4, 0))]);
     }
 }

@@ -12,7 +12,7 @@ pub mod ros;
 
 use std::path::Path;
 
-pub use bitmap::{Role, Spawn};
+pub use bitmap::{Palette, Role, Spawn};
 pub use geometry::ObstacleShapes;
 pub use grid::{Cell, CellCounts, OccupancyGrid, RawGrid};
 pub use raycast::Caster;
@@ -37,10 +37,20 @@ impl World {
     /// palette bitmaps at `resolution` m/pixel; `.yaml`/`.yml` a ROS map_server map (which
     /// carries its own resolution and origin); `.map` a Moving AI grid at `resolution`.
     pub fn load(path: &Path, resolution: f64, unknown_is_obstacle: bool) -> Result<Self, WorldError> {
+        Self::load_with(path, resolution, unknown_is_obstacle, &Palette::default())
+    }
+
+    /// [`Self::load`] with a bitmap's [`Palette`] (tolerance and grey threshold).
+    pub fn load_with(
+        path: &Path,
+        resolution: f64,
+        unknown_is_obstacle: bool,
+        palette: &Palette,
+    ) -> Result<Self, WorldError> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let (raw, spawns) = match ext.as_str() {
             "png" | "bmp" | "ppm" => {
-                let b = bitmap::load_bitmap(path, resolution)?;
+                let b = bitmap::load_bitmap(path, resolution, palette)?;
                 (b.grid, b.spawns)
             }
             "yaml" | "yml" => (ros::load_ros_map(path)?, Vec::new()),

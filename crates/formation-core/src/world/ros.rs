@@ -1,4 +1,4 @@
-//! ROS `map_server` maps: a flat YAML file that names a PGM image.
+//! ROS `map_server` maps: a flat YAML file that names an image (PGM, PNG, BMP).
 //!
 //! The semantics follow Nav2's `map_io` (the reference implementation):
 //!
@@ -16,23 +16,26 @@
 //! occupancy is `p = 1 − s`, or `p = s` with `negate`. The cell is [`Cell::Occupied`] if
 //! `p > occupied_thresh`, [`Cell::Free`] if `p < free_thresh` and [`Cell::Unknown`] otherwise.
 //! `scale` mode classifies the same way (the intermediate values Nav2 keeps as 1–99 become
-//! unknown here, since a [`Cell`] has three states; PGM has no alpha channel, so Nav2's alpha
-//! rule never applies). In `raw` mode the pixel value itself (rescaled to 0..=255 when
+//! unknown here, since a [`Cell`] has three states; Nav2's transparency rule for `scale` is
+//! not applied). In `raw` mode the pixel value itself (rescaled to 0..=255 when
 //! `maxval < 255`, as Nav2 does) is the occupancy in percent and `negate` is ignored: values
 //! above 100 are unknown, and a value `v ≤ 100` is thresholded as `p = v / 100` with the same
 //! two thresholds (so with the usual 0.65 / 0.196, 0–19 is free and 66–100 occupied).
 //!
 //! Image row 0 is the top of the map; [`RawGrid`] row 0 is the bottom, so rows are flipped.
 //!
-//! Images must be PGM, binary (`P5`) or plain (`P2`), with `maxval ≤ 255`; 16-bit PGM and other
-//! formats (PNG, PPM, …) are rejected with an error that says so. Bytes after the raster are
-//! ignored.
+//! Images may be PGM, binary (`P5`) or plain (`P2`), with `maxval ≤ 255` (16-bit PGM is
+//! rejected with an error that says so; bytes after the raster are ignored), or any format the
+//! `image` crate decodes (PNG, BMP, PPM), whose shade is the mean of the colour channels (and
+//! of the alpha channel too in trinary mode), as Nav2 computes it.
 //!
 //! The YAML reader handles the flat subset `map_server` files use: one `key: value` per line,
 //! `#` comments, blank lines, `---`/`...` document markers, single- or double-quoted strings and
 //! one-line flow sequences (`[a, b, c]`). Nested mappings, block sequences, multi-line flow
 //! sequences, anchors and tags are rejected with an error naming the line; unknown keys are
-//! ignored, as in Nav2; a repeated key is an error.
+//! ignored, as in Nav2; a repeated key is an error. It is written by hand because map_server
+//! files are this flat subset and its errors name the line; a YAML crate (yaml-rust2, saphyr)
+//! would add a general parser and its dependencies to read seven keys.
 
 use std::path::{Path, PathBuf};
 
@@ -62,7 +65,10 @@ pub fn load_ros_map(yaml_path: &Path) -> Result<RawGrid, WorldError> {
     let image_bytes = std::fs::read(&image_path).map_err(|e| {
         format_err(yaml_path, Some(meta.image_line), format!("image `{}` ({}): {e}", meta.image, image_path.display()))
     })?;
-    let pgm = parse_pgm(&image_path, &image_bytes)?;
+    let pgm = match image_bytes.get(..2) {
+        Some(b"P5" | b"P2") => parse_pgm(&image_path, &image_bytes)?,
+        _ => decode_image(&image_path, &image_bytes, meta.mode == MapMode::Trinary)?,
+    };
 
     let lut = classification_table(&meta, pgm.maxval);
     let mut cells = Vec::with_capacity(pgm.pixels.len());
@@ -142,9 +148,15 @@ impl MapMeta {
             return Err(origin_entry.err(path, format!("`origin` must be [x, y, yaw], got {} values", origin.len())));
         }
         if origin[2].abs() > YAW_TOLERANCE {
-            return Err(
-                origin_entry.err(path, format!("`origin` yaw {} is not supported: rotated maps need yaw 0", origin[2]))
-            );
+            return Err(origin_entry.err(
+                path,
+                format!(
+                    "`origin` yaw {} is not supported: rotate the image by {:.1}° (counter-clockwise) \
+                         so that its rows run along the world's x axis, and set the yaw to 0",
+                    origin[2],
+                    origin[2].to_degrees()
+                ),
+            ));
         }
 
         let negate = doc.require(path, "negate")?.flag(path)?;
@@ -602,25 +614,37 @@ impl PgmReader<'_> {
     }
 }
 
-/// Parses a P5 or P2 PGM image with `maxval ≤ 255`.
+/// Decodes any other image `image` reads (PNG, BMP, PPM, …) as map_server does: a pixel's
+/// shade is the mean of its colour channels, with the alpha channel averaged in as a fourth
+/// in trinary mode (Nav2's `map_io`), on a scale of 255.
+fn decode_image(path: &Path, bytes: &[u8], trinary: bool) -> Result<Pgm, WorldError> {
+    let img = image::load_from_memory(bytes)
+        .map_err(|e| format_err(path, None, format!("not an image map_server reads (PGM, PNG, BMP, PPM): {e}")))?;
+    let alpha = trinary && img.color().has_alpha();
+    let rgba = img.to_rgba8();
+    let (width, height) = (rgba.width() as usize, rgba.height() as usize);
+    if width == 0 || height == 0 {
+        return Err(format_err(path, None, format!("the image is empty ({width}×{height})")));
+    }
+    let n = if alpha { 4 } else { 3 };
+    let pixels = rgba
+        .pixels()
+        .map(|p| {
+            let sum: u32 = p.0[..n].iter().map(|&c| u32::from(c)).sum();
+            // Rounded to the nearest level, as the mean of n channels.
+            ((sum + n as u32 / 2) / n as u32) as u8
+        })
+        .collect();
+    Ok(Pgm { width, height, maxval: 255, pixels })
+}
+
+/// Parses a P5 or P2 PGM image with `maxval ≤ 255` (by hand: its header's line numbers go
+/// into the errors, and `maxval` is kept exact for the shade, where `image` rescales).
 fn parse_pgm(path: &Path, bytes: &[u8]) -> Result<Pgm, WorldError> {
     let magic = bytes.get(..2).unwrap_or(bytes);
     let plain = match magic {
         b"P5" => false,
         b"P2" => true,
-        [b'P', b'1' | b'3' | b'4' | b'6' | b'7'] => {
-            return Err(format_err(
-                path,
-                Some(1),
-                format!(
-                    "netpbm type {} is not supported: only greyscale PGM (P5 or P2)",
-                    String::from_utf8_lossy(magic)
-                ),
-            ));
-        }
-        _ if bytes.starts_with(b"\x89PNG") => {
-            return Err(format_err(path, Some(1), "PNG images are not supported: convert to PGM"));
-        }
         _ => {
             return Err(format_err(path, Some(1), "not a PGM image (no P5 or P2 magic number)"));
         }
@@ -965,10 +989,9 @@ mod tests {
             (b"P5\n4 2\n65535\n", Some(3), "16-bit"),
             (b"P5\n4 2\n0\n", Some(3), "maxval"),
             (b"P5\n0 2\n255\n", Some(3), "empty"),
-            (b"P6\n1 1\n255\n\x00\x00\x00", Some(1), "P6"),
-            (b"\x89PNG\r\n\x1a\n", Some(1), "PNG"),
-            (b"hello", Some(1), "not a PGM"),
-            (b"", Some(1), "not a PGM"),
+            (b"\x89PNG\r\n\x1a\n", None, "not an image map_server reads"),
+            (b"hello", None, "not an image map_server reads"),
+            (b"", None, "not an image map_server reads"),
             (b"P2\n2 1\n10\n3 11\n", Some(4), "exceeds maxval"),
             (b"P5\n2 1\n10\n\x03\x0b", None, "exceeds maxval"),
             (b"P2\n2 1\n10\n3 zz\n", Some(4), "pixel value"),
@@ -981,6 +1004,48 @@ mod tests {
             assert_eq!(got_line, line, "case {i}: {msg}");
             assert!(msg.contains(needle), "case {i}: {msg:?} lacks {needle:?}");
         }
+    }
+
+    /// map_server reads any image: a PNG (grey, or RGB whose channels average to the grey)
+    /// gives the cells the PGM of the same shades gives; with alpha, trinary mode averages it in.
+    #[test]
+    fn png_and_bmp_maps_read_as_the_same_pgm() {
+        let s = Scratch::new("ros-png");
+        let shades: [u8; 6] = [0, 40, 120, 180, 230, 255];
+        let yaml = |image: &str, mode: &str| {
+            format!(
+                "image: {image}\nresolution: 0.5\norigin: [0, 0, 0]\nnegate: 0\n\
+                 occupied_thresh: 0.65\nfree_thresh: 0.196\nmode: {mode}\n"
+            )
+        };
+        let mut pgm = b"P5\n3 2\n255\n".to_vec();
+        pgm.extend(shades);
+        s.write("m.pgm", pgm);
+        let reference = load_ros_map(&s.write("pgm.yaml", yaml("m.pgm", "trinary"))).unwrap();
+        assert!(reference.cells.contains(&Cell::Unknown) && reference.cells.contains(&Cell::Free));
+        let grey = image::GrayImage::from_fn(3, 2, |x, y| image::Luma([shades[(y * 3 + x) as usize]]));
+        grey.save(s.0.join("g.png")).unwrap();
+        // RGB with channels around the shade: (v − 3, v, v + 3) averages to v.
+        let rgb = image::RgbImage::from_fn(3, 2, |x, y| {
+            let v = shades[(y * 3 + x) as usize].clamp(3, 252);
+            image::Rgb([v - 3, v, v + 3])
+        });
+        rgb.save(s.0.join("c.bmp")).unwrap();
+        for image in ["g.png", "c.bmp"] {
+            let raw = load_ros_map(&s.write("img.yaml", yaml(image, "trinary"))).unwrap();
+            assert_eq!(raw.cells, reference.cells, "{image}");
+            assert_eq!((raw.width, raw.height, raw.resolution), (3, 2, 0.5), "{image}");
+        }
+        // A transparent black pixel: alpha 0 averaged in lightens nothing (0, 0, 0, 0 → 0),
+        // an opaque black one stays occupied, a half-transparent white one turns unknown.
+        let rgba = image::RgbaImage::from_fn(3, 1, |x, _| {
+            image::Rgba([[0, 0, 0, 255], [0, 0, 0, 0], [255, 255, 255, 40]][x as usize])
+        });
+        rgba.save(s.0.join("a.png")).unwrap();
+        let raw = load_ros_map(&s.write("a.yaml", yaml("a.png", "trinary"))).unwrap();
+        assert_eq!(raw.cells, [Cell::Occupied, Cell::Occupied, Cell::Unknown]);
+        let raw = load_ros_map(&s.write("a2.yaml", yaml("a.png", "scale"))).unwrap();
+        assert_eq!(raw.cells, [Cell::Occupied, Cell::Occupied, Cell::Free], "scale ignores alpha here");
     }
 
     #[test]
