@@ -6,6 +6,7 @@
 
 mod build;
 mod contact;
+mod kernel;
 mod measure;
 mod mutual;
 mod neighbours;

@@ -18,8 +18,8 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
+use super::kernel::{FLOOR, ForProfile, Kernel, Lanes, Profile, SquaredBounds, with_profile};
 use super::neighbours::NeighbourGrid;
-use super::pairs::{FLOOR, ForProfile, Kernel, Lanes, Profile, SquaredBounds, with_profile};
 use super::simd::{ForVector, Vector, with_vector};
 use crate::potential::LinkParams;
 use crate::scenario::PairKernel;

@@ -5,7 +5,8 @@ use std::time::Instant;
 use rand::RngExt;
 use rayon::prelude::*;
 
-use super::pairs::{PairInputs, PairSum, SquaredBounds, interaction_force, interaction_force_fast};
+use super::kernel::SquaredBounds;
+use super::pairs::{PairInputs, PairSum, interaction_force, interaction_force_fast};
 use super::{Simulation, contact};
 use crate::control::ControlMode;
 use crate::metrics::CONTACT_HYSTERESIS;
