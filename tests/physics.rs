@@ -194,8 +194,22 @@ fn thread_count_determinism() {
     }
 }
 
+/// Whether this CPU runs the 8-lane AVX-512 pair kernel under `sim.kernel = "auto"`.
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// The machine's kernel (8 lanes on AVX-512) and the portable one differ in the last bits
-/// of forces only: after 2 000 steps of Test 5 the robots are within a micrometre.
+/// of forces only: after 2 000 steps of Test 5 the robots are within a micrometre. Without
+/// AVX-512, `auto` is the portable kernel: then the two runs must be the same bits, and the
+/// test says that the comparison of two kernels was not possible here.
 #[test]
 fn both_pair_kernels_tell_the_same_story() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test05.toml");
@@ -206,8 +220,14 @@ fn both_pair_kernels_tell_the_same_story() {
         s.positions()
     };
     let (auto, portable) = (run("auto"), run("portable"));
-    let worst = auto.iter().zip(&portable).map(|(a, p)| (a[0] - p[0]).hypot(a[1] - p[1])).fold(0.0, f64::max);
-    assert!(worst < 1e-6, "{worst} m apart");
+    if has_avx512() {
+        let worst = auto.iter().zip(&portable).map(|(a, p)| (a[0] - p[0]).hypot(a[1] - p[1])).fold(0.0, f64::max);
+        assert!(worst < 1e-6, "{worst} m apart");
+        assert_ne!(auto, portable, "auto should have run the AVX-512 kernel, whose last bits differ");
+    } else {
+        eprintln!("skipped the AVX-512 comparison: this CPU has none; auto fell back to the portable kernel");
+        assert_eq!(auto, portable, "without AVX-512, auto is the portable kernel, bit for bit");
+    }
     let err = formation_core::load(&path, &[("sim.kernel".into(), "\"fast\"".into())]).unwrap_err().to_string();
     assert!(err.contains("kernel") && err.contains("fast"), "{err}");
 }

@@ -21,6 +21,7 @@ writes an 8-bit RGB PNG, e.g. a bitmap world, with the standard library only.
 
 from formation._formation import (
     METRIC_NAMES,
+    METRIC_OPTIONAL,
     FormationError,
     ScenarioError,
     Simulation,
@@ -33,6 +34,7 @@ from formation.sweep import sweep
 
 __all__ = [
     "METRIC_NAMES",
+    "METRIC_OPTIONAL",
     "FormationError",
     "ScenarioError",
     "Simulation",

@@ -56,21 +56,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import Executor
 from typing import Any
 
-from formation._formation import METRIC_NAMES, FormationError, ScenarioError, Simulation
+from formation._formation import METRIC_NAMES, METRIC_OPTIONAL, FormationError, ScenarioError, Simulation
 
 __all__ = ["METRIC_NAMES", "sweep"]
-
-#: Metrics a successful run may leave out (no goal, no differential robots, < 2 or no bodies, one group).
-_MAY_BE_ABSENT = frozenset(
-    {
-        "min_pair_distance_m",
-        "min_obstacle_clearance_m",
-        "arrived",
-        "arrived_fraction",
-        "heading_rate_rms_radps",
-        "min_intergroup_distance_m",
-    }
-)
 
 #: What a run that the scenario refuses raises: an error row, not a failed sweep.
 _RUN_ERRORS = (FormationError, ValueError, TypeError, OverflowError, OSError)
@@ -152,7 +140,7 @@ def _metric_columns(results: list[dict[str, Any]]) -> list[str]:
     seen = {k for m in results for k in m}
     if not seen:
         return list(METRIC_NAMES)
-    cols = [n for n in METRIC_NAMES if n in seen or n in _MAY_BE_ABSENT]
+    cols = [n for n in METRIC_NAMES if n in seen or n in METRIC_OPTIONAL]
     for m in results:
         prev = None
         for k in m:

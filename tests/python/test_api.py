@@ -284,6 +284,7 @@ def test_metrics(sim: Simulation):
     m = sim.metrics()
     # Test 8: no differential robots, one group; every other metric, in the core's order.
     absent = {"heading_rate_rms_radps", "min_intergroup_distance_m"}
+    assert absent <= set(formation.METRIC_OPTIONAL) <= set(formation.METRIC_NAMES)
     expected = [n for n in formation.METRIC_NAMES if n not in absent]
     assert len(formation.METRIC_NAMES) == 20 and expected[:3] == ["n_robots", "n_followers", "steps"]
     assert list(m) == expected

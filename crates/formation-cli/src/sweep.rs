@@ -186,7 +186,7 @@ fn plan(args: &SweepArgs) -> Result<Plan, Failure> {
         }
         check_values(&args.scenario, &fixed, axis)?;
     }
-    if args.seeds > 1 && !base.uses_seed() && !axes.iter().any(|a| seeded(&a.key)) {
+    if args.seeds > 1 && !base.uses_seed() && !axes.iter().any(|a| Scenario::key_feeds_seed(&a.key)) {
         eprintln!(
             "warning: --seeds {}: the scenario draws nothing at random (no random forces, sonar noise or \
              random layout), so every seed of a point gives the same row",
@@ -194,7 +194,7 @@ fn plan(args: &SweepArgs) -> Result<Plan, Failure> {
         );
     }
     // Load the world once and share it, unless a run's world depends on a swept key.
-    let world = if axes.iter().any(|a| changes_world(&a.key)) {
+    let world = if axes.iter().any(|a| Scenario::key_changes_world(&a.key)) {
         None
     } else {
         let sim = Simulation::new(&base)?;
@@ -343,16 +343,6 @@ fn check_values(scenario: &Path, fixed: &[(String, String)], axis: &Axis) -> Res
         }
     }
     Ok(())
-}
-
-/// Whether sweeping `key` can make the random streams matter (random forces, noise, layout).
-fn seeded(key: &str) -> bool {
-    key == "random" || key.starts_with("random.") || key.starts_with("sonar.noise") || key.starts_with("team")
-}
-
-/// Whether a run's world depends on `key` (then every run loads its own).
-fn changes_world(key: &str) -> bool {
-    key == "world" || key.starts_with("world.") || key == "obstacles.disc" || key.starts_with("obstacles.disc.")
 }
 
 impl Plan {

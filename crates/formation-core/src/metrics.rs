@@ -100,6 +100,17 @@ impl Metrics {
         "min_intergroup_distance_m",
     ];
 
+    /// The metrics a run may leave out: no goal, no differential robots, fewer than two
+    /// bodies or none, one group. The sweep's columns and Python's rows keep them.
+    pub const OPTIONAL: [&'static str; 6] = [
+        "min_pair_distance_m",
+        "min_obstacle_clearance_m",
+        "arrived",
+        "arrived_fraction",
+        "heading_rate_rms_radps",
+        "min_intergroup_distance_m",
+    ];
+
     /// `(name, value)` pairs in [`Self::NAMES`] order, leaving out absent ones.
     pub fn entries(&self) -> Vec<(&'static str, MetricValue)> {
         use MetricValue::{Float, Int};
@@ -177,6 +188,57 @@ impl OscillationMeter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every metric serialised, by name and in order; the absent ones exactly `OPTIONAL`.
+    #[test]
+    fn the_table_is_the_json() {
+        let all = Metrics {
+            n_robots: 1,
+            n_followers: 1,
+            steps: 1,
+            sim_time_s: 1.0,
+            wall_time_s: 1.0,
+            min_pair_distance_m: Some(1.0),
+            collisions: 1,
+            min_obstacle_clearance_m: Some(1.0),
+            obstacle_contacts: 1,
+            formation_error_m: 1.0,
+            arrived: Some(1),
+            arrived_fraction: Some(1.0),
+            trapped: 1,
+            max_speed_mps: 1.0,
+            heading_rate_rms_radps: Some(1.0),
+            oscillation_index: 1.0,
+            tracking_time_s: 1.0,
+            cap_switches: 1,
+            broken_links_max: 1,
+            min_intergroup_distance_m: Some(1.0),
+        };
+        let json = |m: &Metrics| -> Vec<String> {
+            let v = serde_json::to_value(m).unwrap();
+            v.as_object().unwrap().keys().cloned().collect()
+        };
+        let names: Vec<&str> = all.entries().iter().map(|(n, _)| *n).collect();
+        assert_eq!(names, Metrics::NAMES);
+        let mut sorted = Metrics::NAMES.map(String::from).to_vec();
+        sorted.sort();
+        let mut keys = json(&all);
+        keys.sort();
+        assert_eq!(keys, sorted, "the JSON has every name of the table, and no other");
+        let none = Metrics {
+            min_pair_distance_m: None,
+            min_obstacle_clearance_m: None,
+            arrived: None,
+            arrived_fraction: None,
+            heading_rate_rms_radps: None,
+            min_intergroup_distance_m: None,
+            ..all
+        };
+        let present: Vec<&str> = none.entries().iter().map(|(n, _)| *n).collect();
+        let absent: Vec<&str> = Metrics::NAMES.iter().copied().filter(|n| !present.contains(n)).collect();
+        assert_eq!(absent, Metrics::OPTIONAL);
+        assert_eq!(json(&none).len(), Metrics::NAMES.len() - Metrics::OPTIONAL.len());
+    }
 
     /// Runs a track sampled every `dt` for `t_end` seconds through a meter.
     fn meter(track: impl Fn(f64) -> [f64; 2], dt: f64, t_end: f64, tau: f64) -> OscillationMeter {

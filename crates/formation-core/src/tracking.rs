@@ -199,7 +199,7 @@ fn los_stride(log: &TrackLog, h: f64) -> usize {
 
 /// The state of robot i's link to a teammate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Link {
+pub enum LinkState {
     /// The full interaction force.
     Kept,
     /// No force at all (3.3.2, as the thesis states it: v1 and v2).
@@ -213,14 +213,14 @@ pub enum Link {
 /// j fail the clearance condition (v1, v2); reduced to its repulsive part while j is out
 /// of sight (los).
 #[inline]
-pub fn link_state(cfg: &TrackingConfig, probe: &Probe<'_>, j: [f64; 2], j_radius: f64) -> Link {
+pub fn link_state(cfg: &TrackingConfig, probe: &Probe<'_>, j: [f64; 2], j_radius: f64) -> LinkState {
     match cfg.mode {
-        TrackingMode::Off => Link::Kept,
-        TrackingMode::V1 | TrackingMode::V2 if !clearance(probe.f_rep, probe.q, j, cfg.xi_max) => Link::Dropped,
+        TrackingMode::Off => LinkState::Kept,
+        TrackingMode::V1 | TrackingMode::V2 if !clearance(probe.f_rep, probe.q, j, cfg.xi_max) => LinkState::Dropped,
         TrackingMode::Los if !line_of_sight(probe.grid, probe.field, probe.q, j, probe.radius.min(j_radius)) => {
-            Link::RepulsiveOnly
+            LinkState::RepulsiveOnly
         }
-        _ => Link::Kept,
+        _ => LinkState::Kept,
     }
 }
 

@@ -20,5 +20,6 @@ fn _formation(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vec_env::PyVecSimulation>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("METRIC_NAMES", pyo3::types::PyTuple::new(m.py(), formation_core::Metrics::NAMES)?)?;
+    m.add("METRIC_OPTIONAL", pyo3::types::PyTuple::new(m.py(), formation_core::Metrics::OPTIONAL)?)?;
     Ok(())
 }

@@ -131,6 +131,22 @@ mod tests {
     }
 
     #[test]
+    fn keys_that_change_the_world_or_feed_the_seed() {
+        for key in ["world", "world.map", "world.resolution", "obstacles.disc", "obstacles.disc.0.radius"] {
+            assert!(Scenario::key_changes_world(key), "{key}");
+        }
+        for key in ["worlds", "obstacles.eta", "obstacles.discs", "sim.dt", "robots.radius"] {
+            assert!(!Scenario::key_changes_world(key), "{key}");
+        }
+        for key in ["random.min", "sonar.noise_std", "team", "team.layout"] {
+            assert!(Scenario::key_feeds_seed(key), "{key}");
+        }
+        for key in ["randomness", "sonar.range", "teams", "sim.seed"] {
+            assert!(!Scenario::key_feeds_seed(key), "{key}");
+        }
+    }
+
+    #[test]
     fn defaults_are_the_thesis_values() {
         let s = parse("[world]\nmap = \"a.png\"\n", &[]).unwrap();
         assert_eq!(s.links.leader.xi, 0.05);

@@ -172,6 +172,24 @@ impl Scenario {
         });
         self.random.min != self.random.max || self.sonar.noise_std > 0.0 || random_team
     }
+
+    /// Whether setting the dotted `key` can make [`Self::uses_seed`] true: the random forces,
+    /// the sonar noise, the team's placement.
+    pub fn key_feeds_seed(key: &str) -> bool {
+        ["random", "sonar.noise_std", "team"].iter().any(|t| key_under(key, t))
+    }
+
+    /// Whether the world a scenario loads depends on the dotted `key`: the `[world]` table
+    /// and a sphere world's `[[obstacles.disc]]` are all the world loader (`load_world` in
+    /// `sim/build.rs`) reads.
+    pub fn key_changes_world(key: &str) -> bool {
+        ["world", "obstacles.disc"].iter().any(|t| key_under(key, t))
+    }
+}
+
+/// Whether the dotted `key` is `table` or a key inside it.
+fn key_under(key: &str, table: &str) -> bool {
+    key.strip_prefix(table).is_some_and(|rest| rest.is_empty() || rest.starts_with('.'))
 }
 
 impl Default for RobotsConfig {

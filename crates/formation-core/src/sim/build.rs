@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use rand_pcg::Pcg64;
 
-use super::measure::Tracker;
+use super::measure::Measurements;
 use super::neighbours::NeighbourGrid;
 use super::{Simulation, State, StepParams};
 use crate::error::{Error, ScenarioError, WorldError};
@@ -194,8 +194,8 @@ impl Simulation {
             radius: specs.iter().map(|s| s.body.radius).collect(),
             bodies: specs.iter().map(|s| s.body).collect(),
             hp_velocity: vec![[0.0; 2]; n],
-            pair_x: state.x.clone(),
-            pair_y: state.y.clone(),
+            hp_x: state.x.clone(),
+            hp_y: state.y.clone(),
             track_log: TrackLog::new(scenario.tracking.log_len, scenario.tracking.log_spacing),
             navigation: navigation(scenario, &world)?,
             caps: vec![None; n],
@@ -222,13 +222,13 @@ impl Simulation {
             clearance: vec![f64::INFINITY; n],
             random_rngs: streams(seed, 1, n),
             sonar_rngs: streams(seed, 2, n),
-            tracker: Tracker::new(n, f64::INFINITY),
+            measurements: Measurements::new(n, f64::INFINITY),
             sonar,
             world,
             field,
             warnings,
         };
-        sim.tracker = sim.new_tracker();
+        sim.measurements = sim.new_measurements();
         Ok(sim)
     }
 
@@ -249,7 +249,7 @@ impl Simulation {
         self.actions.fill([0.0; 2]);
         self.memory.goal_distance.fill(0.0);
         self.memory.actions.fill([0.0; 2]);
-        self.tracker = self.new_tracker();
+        self.measurements = self.new_measurements();
     }
 }
 

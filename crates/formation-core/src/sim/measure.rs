@@ -10,7 +10,7 @@ use crate::vehicle;
 
 /// Running extrema and contact sets.
 #[derive(Debug, Clone)]
-pub(crate) struct Tracker {
+pub(crate) struct Measurements {
     min_pair: f64,
     contacts: Vec<(u32, u32)>,
     next_contacts: Vec<(u32, u32)>,
@@ -40,8 +40,8 @@ pub(crate) struct Tracker {
     wall_time: f64,
 }
 
-impl Tracker {
-    /// A tracker for `n` bodies whose start has the given clearance (so that the first
+impl Measurements {
+    /// Measurements for `n` bodies whose start has the given clearance (so that the first
     /// step needs exact queries only near obstacles).
     pub fn new(n: usize, initial_clearance: f64) -> Self {
         Self {
@@ -129,10 +129,10 @@ impl Tracker {
 }
 
 impl Simulation {
-    /// A tracker for the current state, as the run starts.
-    pub(super) fn new_tracker(&self) -> Tracker {
+    /// Measurements for the current state, as the run starts.
+    pub(super) fn new_measurements(&self) -> Measurements {
         let n = self.state.x.len();
-        let mut t = Tracker::new(n, self.current_clearance());
+        let mut t = Measurements::new(n, self.current_clearance());
         let is_diff = |&i: &usize| self.bodies[i].kind == crate::scenario::RobotKind::Differential;
         t.differential = (self.first_body()..n).filter(is_diff).map(|i| i as u32).collect();
         t.hp_offset_max = self.bodies.iter().map(|b| b.l).fold(0.0, f64::max);
@@ -162,7 +162,7 @@ impl Simulation {
     pub(super) fn observe(&mut self) {
         let n = self.state.x.len();
         let first = self.first_body();
-        let t = &mut self.tracker;
+        let t = &mut self.measurements;
         let s = &self.state;
         let r_max = self.radius.iter().copied().fold(0.0, f64::max);
         let (caps, dropped, clearance, bodies) = (&self.caps, &self.dropped, &self.clearance, &self.bodies);
@@ -276,7 +276,7 @@ impl Tally {
     }
 }
 
-impl Tracker {
+impl Measurements {
     /// Folds the pair search's result into the metrics: the least distance found, and the
     /// contacts against the previous step's. A pair touches when its centres are closer than
     /// its radii (within [`CONTACT_SLACK`]), and stays in contact until it parts by [`CONTACT_HYSTERESIS`]; each new

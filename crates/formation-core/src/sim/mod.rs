@@ -33,7 +33,7 @@ use crate::vehicle::{self, Body};
 use crate::world::World;
 use crate::world::distance::DistanceField;
 
-use measure::Tracker;
+use measure::Measurements;
 use mutual::MutualPass;
 use neighbours::NeighbourGrid;
 
@@ -102,8 +102,8 @@ pub struct Simulation {
     // Scratch, reused every step.
     force: Vec<[f64; 2]>,
     hp_velocity: Vec<[f64; 2]>,
-    pair_x: Vec<f64>,
-    pair_y: Vec<f64>,
+    hp_x: Vec<f64>,
+    hp_y: Vec<f64>,
     track_log: TrackLog,
     navigation: Option<Arc<NavigationFunction>>,
     caps: Vec<Cap>,
@@ -129,7 +129,7 @@ pub struct Simulation {
     clearance: Vec<f64>,
     random_rngs: Vec<Pcg64>,
     sonar_rngs: Vec<Pcg64>,
-    tracker: Tracker,
+    measurements: Measurements,
     warnings: Vec<String>,
 }
 
@@ -240,7 +240,7 @@ impl Simulation {
     /// Each follower's current attraction point while it tracks the leader's log (3.3),
     /// `None` while it follows the leader directly; one entry per follower.
     pub fn attraction_points(&self) -> Vec<Option<[f64; 2]>> {
-        let head = [self.pair_x[0], self.pair_y[0]];
+        let head = [self.hp_x[0], self.hp_y[0]];
         self.caps[1..].iter().map(|c| c.map(|id| self.track_log.point(head, self.track_log.position_of(id)))).collect()
     }
     /// Vehicle links each follower dropped in the last step (3.3.2); one entry per follower.
@@ -256,14 +256,14 @@ impl Simulation {
             return false;
         }
         let probe = crate::tracking::Probe {
-            q: [self.pair_x[i], self.pair_y[i]],
+            q: [self.hp_x[i], self.hp_y[i]],
             f_rep: self.repulsion[i],
             radius: self.bodies[i].radius,
             grid: &self.world.grid,
             field: &self.field,
         };
-        let at = [self.pair_x[j], self.pair_y[j]];
-        crate::tracking::link_state(track, &probe, at, self.bodies[j].radius) != crate::tracking::Link::Kept
+        let at = [self.hp_x[j], self.hp_y[j]];
+        crate::tracking::link_state(track, &probe, at, self.bodies[j].radius) != crate::tracking::LinkState::Kept
     }
     /// The team's links: formations of a hierarchy, explicit pairs.
     pub fn topology(&self) -> &Topology {
@@ -309,7 +309,7 @@ impl Simulation {
 
     /// The metrics so far.
     pub fn metrics(&self) -> Metrics {
-        self.tracker.report(self)
+        self.measurements.report(self)
     }
 
     /// Whether every follower is inside `[goal]` (false without a goal or followers).

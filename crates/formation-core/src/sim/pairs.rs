@@ -26,7 +26,7 @@ use super::simd::{ForVector, Vector, with_vector};
 use crate::potential::LinkParams;
 use crate::scenario::{PairKernel, Unlinked};
 use crate::topology::{LANE_CLASS, LANE_GROUP, Topology};
-pub(crate) use crate::tracking::Link;
+pub(crate) use crate::tracking::LinkState;
 
 /// What the pass reads: positions at time t and the team's links.
 #[derive(Debug, Clone, Copy)]
@@ -96,7 +96,7 @@ fn repulsive_part(f: f64) -> bool {
 /// The vehicle-link term of robot j on robot i, linked or not, with the tracking closure's
 /// say over a linked pair; adds to `s`.
 #[inline(always)]
-fn vehicle_term(p: &PairInputs<'_>, i: usize, j: usize, link: &LinkParams, state: Link, s: &mut PairSum) {
+fn vehicle_term(p: &PairInputs<'_>, i: usize, j: usize, link: &LinkParams, state: LinkState, s: &mut PairSum) {
     let t = p.topology;
     let (dx, dy) = (p.xs[j] - p.xs[i], p.ys[j] - p.ys[i]);
     let (gx, gy, r, f) = central(link, dx, dy, i, j);
@@ -105,9 +105,9 @@ fn vehicle_term(p: &PairInputs<'_>, i: usize, j: usize, link: &LinkParams, state
         s.nearest_other_group = s.nearest_other_group.min(r);
     }
     let keep = match state {
-        Link::Kept => true,
-        Link::Dropped => false,
-        Link::RepulsiveOnly => repulsive_part(f),
+        LinkState::Kept => true,
+        LinkState::Dropped => false,
+        LinkState::RepulsiveOnly => repulsive_part(f),
     };
     if keep {
         s.force[0] += gx;
@@ -117,10 +117,10 @@ fn vehicle_term(p: &PairInputs<'_>, i: usize, j: usize, link: &LinkParams, state
 
 /// How an unlinked pair is treated, as a link state.
 #[inline(always)]
-fn unlinked_state(unlinked: Unlinked) -> Link {
+fn unlinked_state(unlinked: Unlinked) -> LinkState {
     match unlinked {
-        Unlinked::Repulsive => Link::RepulsiveOnly,
-        Unlinked::None => Link::Dropped,
+        Unlinked::Repulsive => LinkState::RepulsiveOnly,
+        Unlinked::None => LinkState::Dropped,
     }
 }
 
@@ -134,7 +134,7 @@ pub(crate) fn interaction_force(
     i: usize,
     target: [f64; 2],
     leader: &LinkParams,
-    mut broken: impl FnMut(usize) -> Link,
+    mut broken: impl FnMut(usize) -> LinkState,
 ) -> PairSum {
     let t = p.topology;
     let (vehicle, base) = (t.links_of(i).vehicle, t.levels[0].vehicle);
@@ -143,7 +143,7 @@ pub(crate) fn interaction_force(
     let mut visit = |j: usize, s: &mut PairSum| {
         if t.linked(i, j) {
             let state = broken(j);
-            s.dropped += u32::from(state != Link::Kept);
+            s.dropped += u32::from(state != LinkState::Kept);
             vehicle_term(p, i, j, &vehicle, state, s);
         } else {
             vehicle_term(p, i, j, &base, unlinked_state(t.unlinked), s);
@@ -287,7 +287,7 @@ impl<P: Profile, const BUMP: bool> ForVector for ProfiledRow<'_, '_, P, BUMP> {
     }
 }
 
-/// [`interaction_force`] with no link broken (`|_| Link::Kept`, tracking off), by the SIMD
+/// [`interaction_force`] with no link broken (`|_| LinkState::Kept`, tracking off), by the SIMD
 /// kernel: the same force up to rounding (~1e-15 relative to the sum of the terms'
 /// magnitudes), the same nearest distances exactly, no link dropped.
 ///
@@ -302,7 +302,7 @@ pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64;
     // Leaders of lower formations (a few robots) link with their level's vehicle link but
     // feel unlinked robots with level 1's: the scalar path, which takes both.
     if t.level[i] != 0 {
-        return interaction_force(p, i, target, leader, |_| Link::Kept);
+        return interaction_force(p, i, target, leader, |_| LinkState::Kept);
     }
     let v = t.links_of(i).vehicle;
     let sums = match p.mutual {
@@ -311,7 +311,7 @@ pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64;
     };
     // A neighbour closer than 1e-9 m (or no fast path): the scalar path, whole.
     let Some((fx, fy, nearest, other)) = sums else {
-        return interaction_force(p, i, target, leader, |_| Link::Kept);
+        return interaction_force(p, i, target, leader, |_| LinkState::Kept);
     };
     let mut s = PairSum { force: [fx, fy], nearest, nearest_other_group: other, dropped: 0 };
     let parent = t.parent[i];
@@ -325,7 +325,7 @@ pub(crate) fn interaction_force_fast(p: &PairInputs<'_>, i: usize, target: [f64;
         }
     }
     if parent != 0 && p.leader_is_body {
-        let state = if t.linked(i, 0) { Link::Kept } else { unlinked_state(t.unlinked) };
+        let state = if t.linked(i, 0) { LinkState::Kept } else { unlinked_state(t.unlinked) };
         vehicle_term(p, i, 0, &v, state, &mut s);
     }
     leader_term(p, i, target, leader, s)
@@ -420,7 +420,7 @@ mod tests {
                         let s = if fast {
                             interaction_force_fast(&p, i, [xs[0], ys[0]], &zero)
                         } else {
-                            interaction_force(&p, i, [xs[0], ys[0]], &zero, |_| Link::Kept)
+                            interaction_force(&p, i, [xs[0], ys[0]], &zero, |_| LinkState::Kept)
                         };
                         let [fx, fy] = s.force;
                         assert!(fx.is_finite() && fy.is_finite());
@@ -490,7 +490,7 @@ mod tests {
                         for i in 1..n {
                             let leader = LinkParams { d0: 5.0, d1: 20.0, ..t.links_of(i).leader };
                             let target = [xs[t.parent[i]] + 0.5, ys[t.parent[i]] - 0.25];
-                            let scalar = interaction_force(&all, i, target, &leader, |_| Link::Kept);
+                            let scalar = interaction_force(&all, i, target, &leader, |_| LinkState::Kept);
                             let r = |x: f64, y: f64| (x - xs[i]).hypot(y - ys[i]);
                             // Coincident robots, or closer than the cubic-log floor (the
                             // leader, which the SIMD loop leaves out, aside).
@@ -500,7 +500,7 @@ mod tests {
                             let what = format!("{kind:?} {bump:?} {kernel:?} n={n} shape={shape} i={i}");
                             for (name, inputs) in [("all pairs", &all), ("grid", &gridded)] {
                                 let fast = interaction_force_fast(inputs, i, target, &leader);
-                                let slow = interaction_force(inputs, i, target, &leader, |_| Link::Kept);
+                                let slow = interaction_force(inputs, i, target, &leader, |_| LinkState::Kept);
                                 for (path, s) in [("SIMD", fast), ("scalar", slow)] {
                                     let err =
                                         (s.force[0] - scalar.force[0]).abs().max((s.force[1] - scalar.force[1]).abs());
@@ -552,7 +552,7 @@ mod tests {
                 assert!(!t.linked(1, 2));
                 let p = all_pairs(&xs, &ys, &t, false, kernel);
                 let f = interaction_force_fast(&p, 1, [xs[0], ys[0]], &zero).force;
-                let g = interaction_force(&p, 1, [xs[0], ys[0]], &zero, |_| Link::Kept).force;
+                let g = interaction_force(&p, 1, [xs[0], ys[0]], &zero, |_| LinkState::Kept).force;
                 if repels && unlinked == Unlinked::Repulsive {
                     assert!(f[0] < 0.0 && (f[0] - g[0]).abs() < 1e-12, "{f:?} {g:?}");
                 } else {

@@ -60,7 +60,7 @@ impl Simulation {
             let (world, field, sonar, state, bodies) =
                 (&*self.world, &*self.field, &self.sonar, &self.state, &self.bodies);
             let (radius, grid) = (&self.radius, sees_robots.then_some(&self.bodies_grid));
-            let threshold = self.tracker.clearance_threshold();
+            let threshold = self.measurements.clearance_threshold();
             let stride = sonar.len().max(1);
             let leader_body = self.leader_is_body;
             self.repulsion[first..]
@@ -113,7 +113,7 @@ impl Simulation {
         //    leader or, while tracking, toward the current attraction point (3.3).
         let track = self.scenario.tracking;
         if track.mode != TrackingMode::Off {
-            self.track_log.push([self.pair_x[0], self.pair_y[0]]);
+            self.track_log.push([self.hp_x[0], self.hp_y[0]]);
         }
         let use_grid = self.rebuild_neighbours();
         // A flat team with no link to break: each pair once (Newton III), over all pairs or
@@ -122,16 +122,16 @@ impl Simulation {
         let mutual = track.mode == TrackingMode::Off
             && t.is_flat()
             && self.mutual.run(
-                &self.pair_x,
-                &self.pair_y,
+                &self.hp_x,
+                &self.hp_y,
                 use_grid.then_some(&self.neighbours),
                 &t.levels[0].vehicle,
                 self.scenario.sim.kernel,
             );
         {
             let hv = &self.hp_velocity;
-            let xs: &[f64] = &self.pair_x;
-            let ys: &[f64] = &self.pair_y;
+            let xs: &[f64] = &self.hp_x;
+            let ys: &[f64] = &self.hp_y;
             let topology = &*self.topology;
             let inputs = PairInputs {
                 xs,
@@ -272,7 +272,7 @@ impl Simulation {
         }
         self.steps += 1;
         self.time = self.steps as f64 * p.dt;
-        self.tracker.add_wall_time(start.elapsed().as_secs_f64());
+        self.measurements.add_wall_time(start.elapsed().as_secs_f64());
     }
 }
 
@@ -315,7 +315,7 @@ impl Simulation {
         }
         let t = &*self.topology;
         let reach = self.neighbour_reach();
-        if !self.neighbours.rebuild(&self.pair_x, &self.pair_y, &t.lanes(), reach) {
+        if !self.neighbours.rebuild(&self.hp_x, &self.hp_y, &t.lanes(), reach) {
             return false;
         }
         let f = followers as u64;
@@ -328,7 +328,7 @@ impl Simulation {
         let m = &mut self.memory;
         for (k, d) in m.goal_distance.iter_mut().enumerate() {
             let i = k + 1;
-            *d = goal.map_or(0.0, |g| (g[0] - self.pair_x[i]).hypot(g[1] - self.pair_y[i]));
+            *d = goal.map_or(0.0, |g| (g[0] - self.hp_x[i]).hypot(g[1] - self.hp_y[i]));
         }
         m.actions.copy_from_slice(&self.actions[1..]);
     }
@@ -350,7 +350,7 @@ impl Simulation {
     /// pair pass reads.
     fn update_holonomic_points(&mut self) {
         let (s, bodies) = (&self.state, &self.bodies);
-        (&mut self.hp_velocity, &mut self.pair_x, &mut self.pair_y)
+        (&mut self.hp_velocity, &mut self.hp_x, &mut self.hp_y)
             .into_par_iter()
             .enumerate()
             .with_min_len(INTEGRATE_TASK)

@@ -1,5 +1,7 @@
-//! Euclidean distance transform of the occupancy grid (Felzenszwalb & Huttenlocher), used
-//! to skip exact clearance queries for robots that are far from every obstacle.
+//! Euclidean distance transform of the occupancy grid (Felzenszwalb & Huttenlocher), exact
+//! between cell centres: the [`DistanceField`] that lets robots far from every obstacle skip
+//! exact clearance queries, and the squared transform the planner's clearance map bounds
+//! with ([`super::plan`]).
 
 use super::grid::OccupancyGrid;
 
@@ -14,29 +16,11 @@ pub struct DistanceField {
 impl DistanceField {
     /// Builds the field in O(cells).
     pub fn new(grid: &OccupancyGrid) -> Self {
-        let (w, h) = (grid.width(), grid.height());
-        let inf = 1e20_f64;
-        let mut sq: Vec<f64> = grid.cells().iter().map(|&o| if o { 0.0 } else { inf }).collect();
-        let mut buf = vec![0.0; w.max(h)];
-        let mut out = vec![0.0; w.max(h)];
-        let mut v = vec![0usize; w.max(h)];
-        let mut z = vec![0.0; w.max(h) + 1];
-        for y in 0..h {
-            buf[..w].copy_from_slice(&sq[y * w..(y + 1) * w]);
-            edt_1d(&buf[..w], &mut out[..w], &mut v, &mut z);
-            sq[y * w..(y + 1) * w].copy_from_slice(&out[..w]);
-        }
-        for x in 0..w {
-            for y in 0..h {
-                buf[y] = sq[y * w + x];
-            }
-            edt_1d(&buf[..h], &mut out[..h], &mut v, &mut z);
-            for y in 0..h {
-                sq[y * w + x] = out[y];
-            }
-        }
-        let res = grid.resolution();
-        let dist = sq.iter().map(|&d| if d >= inf { f32::INFINITY } else { (d.sqrt() * res) as f32 }).collect();
+        let (w, h, res) = (grid.width(), grid.height(), grid.resolution());
+        let dist = squared_distance_transform(w, h, grid.cells())
+            .into_iter()
+            .map(|d2| d2.map_or(f32::INFINITY, |d2| (d2.sqrt() * res) as f32))
+            .collect();
         Self { width: w, height: h, dist }
     }
 
@@ -69,36 +53,76 @@ impl DistanceField {
     }
 }
 
-/// 1-D squared distance transform of sampled function `f` (lower envelope of parabolas).
-fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+/// Squared distances (in cells²) from each cell centre to the nearest `occupied` cell centre,
+/// `None` when no cell is occupied; exact (Felzenszwalb & Huttenlocher, 2012).
+pub(crate) fn squared_distance_transform(width: usize, height: usize, occupied: &[bool]) -> Vec<Option<f64>> {
+    // A finite stand-in for infinity, above any real squared distance in the grid.
+    let far = 2.0 * ((width * width + height * height) as f64) + 1.0;
+    let n = width.max(height);
+    let mut f = vec![0.0; n];
+    let mut d = vec![0.0; n];
+    let mut v = vec![0usize; n];
+    let mut z = vec![0.0; n + 1];
+
+    let mut cols: Vec<f64> = occupied.iter().map(|&o| if o { 0.0 } else { far }).collect();
+    for x in 0..width {
+        for y in 0..height {
+            f[y] = cols[y * width + x];
+        }
+        lower_envelope(&f[..height], &mut d[..height], &mut v, &mut z);
+        for y in 0..height {
+            cols[y * width + x] = d[y];
+        }
+    }
+    for y in 0..height {
+        let row = &mut cols[y * width..(y + 1) * width];
+        f[..width].copy_from_slice(row);
+        lower_envelope(&f[..width], &mut d[..width], &mut v, &mut z);
+        row.copy_from_slice(&d[..width]);
+    }
+    cols.into_iter().map(|d2| (d2 < far).then_some(d2)).collect()
+}
+
+/// One-dimensional squared distance transform: `d[q] = min_p (q − p)² + f[p]`.
+fn lower_envelope(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     let n = f.len();
     if n == 0 {
         return;
     }
+    let sq = |i: usize| (i * i) as f64;
     let mut k = 0;
     v[0] = 0;
     z[0] = f64::NEG_INFINITY;
     z[1] = f64::INFINITY;
-    let key = |q: usize| f[q] + (q * q) as f64;
     for q in 1..n {
-        let mut s = (key(q) - key(v[k])) / (2.0 * (q - v[k]) as f64);
-        // z[0] = −∞, so k never goes below 0.
-        while s <= z[k] {
-            k -= 1;
-            s = (key(q) - key(v[k])) / (2.0 * (q - v[k]) as f64);
+        loop {
+            let p = v[k];
+            let s = ((f[q] + sq(q)) - (f[p] + sq(p))) / (2.0 * (q - p) as f64);
+            if s <= z[k] && k > 0 {
+                k -= 1;
+                continue;
+            }
+            if s <= z[k] {
+                // k == 0 and z[0] is −∞: unreachable for finite s, kept for safety.
+                v[0] = q;
+                z[1] = f64::INFINITY;
+                break;
+            }
+            k += 1;
+            v[k] = q;
+            z[k] = s;
+            z[k + 1] = f64::INFINITY;
+            break;
         }
-        k += 1;
-        v[k] = q;
-        z[k] = s;
-        z[k + 1] = f64::INFINITY;
     }
     k = 0;
-    for (q, dq) in d.iter_mut().enumerate() {
+    for (q, out) in d.iter_mut().enumerate() {
         while z[k + 1] < q as f64 {
             k += 1;
         }
         let p = v[k];
-        *dq = (q as f64 - p as f64).powi(2) + f[p];
+        let diff = q.abs_diff(p);
+        *out = (diff * diff) as f64 + f[p];
     }
 }
 
@@ -106,6 +130,33 @@ fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    /// The squared transform is exact in cells², and `None` everywhere without obstacles.
+    #[test]
+    fn squared_transform_is_exact() {
+        let mut g = OccupancyGrid::empty(37, 23, 0.5, [0.0, 0.0]);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        for _ in 0..12 {
+            g.set_occupied(rng.random_range(0..37), rng.random_range(0..23), true);
+        }
+        let d = squared_distance_transform(g.width(), g.height(), g.cells());
+        for y in 0..g.height() as i64 {
+            for x in 0..g.width() as i64 {
+                let mut best: Option<f64> = None;
+                for oy in 0..g.height() as i64 {
+                    for ox in 0..g.width() as i64 {
+                        if g.is_occupied(ox, oy) {
+                            let d2 = ((x - ox).pow(2) + (y - oy).pow(2)) as f64;
+                            best = Some(best.map_or(d2, |b| b.min(d2)));
+                        }
+                    }
+                }
+                assert_eq!(d[y as usize * g.width() + x as usize], best, "({x}, {y})");
+            }
+        }
+        let empty = OccupancyGrid::empty(5, 4, 1.0, [0.0, 0.0]);
+        assert!(squared_distance_transform(5, 4, empty.cells()).iter().all(Option::is_none));
+    }
 
     #[test]
     fn matches_brute_force() {

@@ -31,6 +31,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use crate::error::WorldError;
+use crate::world::distance::squared_distance_transform;
 use crate::world::grid::OccupancyGrid;
 
 /// Plans a path from `start` to `goal` (world metres) keeping `clearance` metres from
@@ -289,79 +290,6 @@ impl<'a> ClearanceMap<'a> {
     }
 }
 
-/// Squared distances (in cells²) from each cell centre to the nearest `occupied` cell centre,
-/// `None` when no cell is occupied; exact (Felzenszwalb & Huttenlocher, 2012).
-fn squared_distance_transform(width: usize, height: usize, occupied: &[bool]) -> Vec<Option<f64>> {
-    // A finite stand-in for infinity, above any real squared distance in the grid.
-    let far = 2.0 * ((width * width + height * height) as f64) + 1.0;
-    let n = width.max(height);
-    let mut f = vec![0.0; n];
-    let mut d = vec![0.0; n];
-    let mut v = vec![0usize; n];
-    let mut z = vec![0.0; n + 1];
-
-    let mut cols: Vec<f64> = occupied.iter().map(|&o| if o { 0.0 } else { far }).collect();
-    for x in 0..width {
-        for y in 0..height {
-            f[y] = cols[y * width + x];
-        }
-        lower_envelope(&f[..height], &mut d[..height], &mut v, &mut z);
-        for y in 0..height {
-            cols[y * width + x] = d[y];
-        }
-    }
-    for y in 0..height {
-        let row = &mut cols[y * width..(y + 1) * width];
-        f[..width].copy_from_slice(row);
-        lower_envelope(&f[..width], &mut d[..width], &mut v, &mut z);
-        row.copy_from_slice(&d[..width]);
-    }
-    cols.into_iter().map(|d2| (d2 < far).then_some(d2)).collect()
-}
-
-/// One-dimensional squared distance transform: `d[q] = min_p (q − p)² + f[p]`.
-fn lower_envelope(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
-    let n = f.len();
-    if n == 0 {
-        return;
-    }
-    let sq = |i: usize| (i * i) as f64;
-    let mut k = 0;
-    v[0] = 0;
-    z[0] = f64::NEG_INFINITY;
-    z[1] = f64::INFINITY;
-    for q in 1..n {
-        loop {
-            let p = v[k];
-            let s = ((f[q] + sq(q)) - (f[p] + sq(p))) / (2.0 * (q - p) as f64);
-            if s <= z[k] && k > 0 {
-                k -= 1;
-                continue;
-            }
-            if s <= z[k] {
-                // k == 0 and z[0] is −∞: unreachable for finite s, kept for safety.
-                v[0] = q;
-                z[1] = f64::INFINITY;
-                break;
-            }
-            k += 1;
-            v[k] = q;
-            z[k] = s;
-            z[k + 1] = f64::INFINITY;
-            break;
-        }
-    }
-    k = 0;
-    for (q, out) in d.iter_mut().enumerate() {
-        while z[k + 1] < q as f64 {
-            k += 1;
-        }
-        let p = v[k];
-        let diff = q.abs_diff(p);
-        *out = (diff * diff) as f64 + f[p];
-    }
-}
-
 /// The outcome of an A* search.
 #[derive(Debug)]
 enum Search {
@@ -540,28 +468,6 @@ mod tests {
             prev = p;
         }
         total
-    }
-
-    #[test]
-    fn distance_transform_matches_brute_force() {
-        let g = random_grid(37, 23, 12, 7);
-        let d = squared_distance_transform(g.width(), g.height(), g.cells());
-        for y in 0..g.height() as i64 {
-            for x in 0..g.width() as i64 {
-                let mut best: Option<f64> = None;
-                for oy in 0..g.height() as i64 {
-                    for ox in 0..g.width() as i64 {
-                        if g.is_occupied(ox, oy) {
-                            let d2 = ((x - ox).pow(2) + (y - oy).pow(2)) as f64;
-                            best = Some(best.map_or(d2, |b| b.min(d2)));
-                        }
-                    }
-                }
-                assert_eq!(d[y as usize * g.width() + x as usize], best, "({x}, {y})");
-            }
-        }
-        let empty = OccupancyGrid::empty(5, 4, 1.0, [0.0, 0.0]);
-        assert!(squared_distance_transform(5, 4, empty.cells()).iter().all(Option::is_none));
     }
 
     #[test]
