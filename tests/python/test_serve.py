@@ -40,7 +40,9 @@ ws_exceptions = pytest.importorskip("websockets.exceptions")
 
 SUBPROTOCOL = "foxglove.websocket.v1"
 TOPICS = {"/world", "/leader/path", "/robots", "/links", "/sonar", "/tf", "/metrics", "/leader", "/server"}
-LEADER_RGB, FOLLOWER_RGB = (220, 20, 20), (0, 170, 0)
+# The figure palette (crates/formation-core/src/render/palette.rs: LEADER, FOLLOWER), which the
+# recording's /robots messages give the page.
+LEADER_RGB, FOLLOWER_RGB = (213, 94, 0), (0, 158, 115)
 HUD_WIDTH = 290  # px, the page's side panel (web/index.html)
 
 

@@ -93,7 +93,8 @@ impl<'a> Figures<'a> {
         }
         let map = Map::from_world(sim.world());
         let tracking = sim.scenario().tracking.mode != formation_core::scenario::TrackingMode::Off;
-        let renderer = Renderer::new(&map, &Frame { tracking, ..Frame::with_width(args.png_width) });
+        let goal = sim.scenario().goal.is_some();
+        let renderer = Renderer::new(&map, &Frame { tracking, goal, ..Frame::with_width(args.png_width) });
         let gif = match &args.gif {
             Some(_) => {
                 let (w, h) = renderer.size();
@@ -160,7 +161,8 @@ pub fn render(args: &RenderArgs) -> Result<(), Failure> {
     let width = args.figures.png_width;
     let tracking =
         rec.frames.iter().flat_map(|f| &f.links).any(|l| matches!(l.kind, LinkKind::Tracking | LinkKind::Broken));
-    let renderer = Renderer::new(map, &Frame { tracking, ..Frame::with_width(width) });
+    let goal = rec.frames.iter().any(|f| f.goal.is_some());
+    let renderer = Renderer::new(map, &Frame { tracking, goal, ..Frame::with_width(width) });
     let mut tracks = tracks_for(map, width);
     let mut gif = match &args.figures.gif {
         Some(_) => {

@@ -24,7 +24,7 @@ pub struct Frame {
     pub sonar: bool,
     /// The leader's remaining waypoint path, dashed. Default on.
     pub leader_path: bool,
-    /// The goal disc's outline. Default on.
+    /// The goal disc's outline, and its legend entry. Default on.
     pub goal: bool,
     /// Unknown cells grey (otherwise as free space). Default on.
     pub unknown_grey: bool,
@@ -123,11 +123,15 @@ impl Legend {
             entries.push(Some(("leader link", Swatch::Line(pal::LEADER_LINK))));
             if frame.tracking {
                 entries.push(Some(("tracking link", Swatch::Line(pal::TRACKING_LINK))));
-                entries.push(Some(("broken link", Swatch::Line(pal::BROKEN_LINK))));
+                entries.push(Some(("broken link", Swatch::Dashed(pal::BROKEN_LINK))));
             }
         }
         if frame.tracks {
             entries.push(Some(("track", Swatch::Line(pal::FOLLOWER_TRACK))));
+            entries.push(Some(("leader track", Swatch::Line(pal::LEADER_TRACK))));
+        }
+        if frame.goal {
+            entries.push(Some(("goal", Swatch::Line(pal::GOAL))));
         }
         if frame.sonar {
             entries.push(Some(("sonar", Swatch::Line(pal::SONAR))));
@@ -236,8 +240,9 @@ impl Renderer {
                     (LinkKind::Leader, pal::LEADER_LINK),
                     (LinkKind::Tracking, pal::TRACKING_LINK),
                 ] {
+                    let dash = (kind == LinkKind::Broken).then_some((4 * lw, 3 * lw));
                     for l in scene.links.iter().filter(|l| l.kind == kind) {
-                        c.line(self.to_pixel(l.a), self.to_pixel(l.b), lw, colour);
+                        c.dashed(self.to_pixel(l.a), self.to_pixel(l.b), lw, dash, colour);
                     }
                 }
             }
@@ -308,6 +313,11 @@ impl Renderer {
                     c.disc(cx, mid, r - (r / 5.0).clamp(1.0, 3.0), fill);
                 }
                 Swatch::Line(colour) => c.line([x as f64, mid], [(x + 2 * ch) as f64, mid], lw as u32, colour),
+                Swatch::Dashed(colour) => {
+                    let (a, b) = ([x as f64, mid], [(x + 2 * ch) as f64, mid]);
+                    let dash = (2 * lw as u32 + 1, lw as u32 + 1);
+                    c.dashed(a, b, lw as u32, Some(dash), colour);
+                }
             }
             c.text(x + 3 * ch, top, name, fs, pal::TEXT);
         }
@@ -318,6 +328,7 @@ impl Renderer {
 enum Swatch {
     Disc([u8; 3], [u8; 3]),
     Line([u8; 3]),
+    Dashed([u8; 3]),
 }
 
 /// Paints the map area: obstacles win over unknown, unknown over free, so thin walls stay

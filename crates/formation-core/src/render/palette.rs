@@ -1,8 +1,12 @@
-//! The fixed palette every figure is drawn with (RGB, 0–255).
+//! The fixed palette every figure is drawn with (RGB, 0–255): the Okabe–Ito colours, which
+//! readers with any common colour-vision deficiency tell apart.
 //!
-//! Obstacles black and free space white as in the thesis' bitmaps; the leader red and the
-//! followers green, as in the world palette (docs/ARCHITECTURE.md); vehicle–vehicle links blue and
-//! leader links red. [`ALL`] lists every colour once: its index is the GIF palette index.
+//! Obstacles black and free space white as in the thesis' bitmaps; the leader vermillion and
+//! the followers bluish green (the thesis' red and green, kept apart for red–green deficient
+//! readers); tracks in their robot's colour, lighter; vehicle links blue and leader links
+//! reddish purple, so that a leader link is never mistaken for the leader's track; a
+//! follower's link to its logged point orange, and a dropped link dashed blue, the vehicle
+//! link it was. [`ALL`] lists every colour once: its index is the GIF palette index.
 
 /// Free space.
 pub const FREE: [u8; 3] = [255, 255, 255];
@@ -10,32 +14,32 @@ pub const FREE: [u8; 3] = [255, 255, 255];
 pub const OBSTACLE: [u8; 3] = [0, 0, 0];
 /// Unknown cells (maps that have them).
 pub const UNKNOWN: [u8; 3] = [170, 170, 170];
-/// The leader's disc.
-pub const LEADER: [u8; 3] = [220, 20, 20];
+/// The leader's disc (Okabe–Ito vermillion).
+pub const LEADER: [u8; 3] = [213, 94, 0];
 /// The leader's outline.
-pub const LEADER_EDGE: [u8; 3] = [110, 0, 0];
-/// A follower's disc.
-pub const FOLLOWER: [u8; 3] = [0, 170, 0];
+pub const LEADER_EDGE: [u8; 3] = [110, 45, 0];
+/// A follower's disc (Okabe–Ito bluish green).
+pub const FOLLOWER: [u8; 3] = [0, 158, 115];
 /// A follower's outline.
-pub const FOLLOWER_EDGE: [u8; 3] = [0, 80, 0];
-/// Vehicle–vehicle links.
-pub const LINK: [u8; 3] = [40, 90, 230];
-/// Vehicle–leader links.
-pub const LEADER_LINK: [u8; 3] = [240, 90, 90];
-/// A follower's link to the logged point it tracks (the thesis' yellow).
-pub const TRACKING_LINK: [u8; 3] = [225, 185, 0];
-/// Vehicle links dropped by link breaking (the thesis' red in Figure 5.19).
-pub const BROKEN_LINK: [u8; 3] = [150, 0, 60];
-/// The leader's track.
-pub const LEADER_TRACK: [u8; 3] = [200, 60, 60];
-/// Followers' tracks.
-pub const FOLLOWER_TRACK: [u8; 3] = [70, 150, 70];
-/// Sonar rays, from the robot's boundary to the echo.
-pub const SONAR: [u8; 3] = [255, 150, 0];
+pub const FOLLOWER_EDGE: [u8; 3] = [0, 75, 55];
+/// Vehicle–vehicle links (Okabe–Ito blue).
+pub const LINK: [u8; 3] = [0, 114, 178];
+/// Vehicle–leader links (Okabe–Ito reddish purple).
+pub const LEADER_LINK: [u8; 3] = [204, 121, 167];
+/// A follower's link to the logged point it tracks (Okabe–Ito orange; the thesis' yellow).
+pub const TRACKING_LINK: [u8; 3] = [230, 159, 0];
+/// Vehicle links dropped by link breaking (the thesis' red in Figure 5.19): drawn dashed.
+pub const BROKEN_LINK: [u8; 3] = [0, 90, 140];
+/// The leader's track: its vermillion, lighter.
+pub const LEADER_TRACK: [u8; 3] = [235, 150, 100];
+/// Followers' tracks: their bluish green, lighter.
+pub const FOLLOWER_TRACK: [u8; 3] = [90, 195, 165];
+/// Sonar rays, from the robot's boundary to the echo (Okabe–Ito sky blue).
+pub const SONAR: [u8; 3] = [86, 180, 233];
 /// The leader's remaining waypoint path.
 pub const PATH: [u8; 3] = [150, 150, 150];
-/// The goal disc's outline.
-pub const GOAL: [u8; 3] = [150, 110, 210];
+/// The goal disc's outline (Okabe–Ito yellow is too faint on white: a dark yellow).
+pub const GOAL: [u8; 3] = [180, 160, 20];
 /// Text and the scale bar.
 pub const TEXT: [u8; 3] = [30, 30, 30];
 /// The legend strip's background.
