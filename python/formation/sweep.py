@@ -97,7 +97,7 @@ def _check_key(path: str, key: str, first: Any, fixed: dict[str, Any]) -> None:
         if message.startswith("--set ") or field in key.split("."):
             raise ScenarioError(f"grid key {key!r}: not a scenario key ({message})") from None
     except _RUN_ERRORS:
-        pass  # a known key with a value the scenario refuses: an error row later
+        pass  # a known key with a value the scenario refuses: _check_values names it
 
 
 def _check_values(path: str, key: str, values: list[Any], fixed: dict[str, Any]) -> None:
