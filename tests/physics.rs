@@ -370,3 +370,28 @@ fn issue4_los_escapes_the_traps_without_contact() {
     }
     assert!(contacts_without > 0, "the vehicle link alone should let these runs touch");
 }
+
+/// The one run loop: `observe` sees the state before each step, a `Break` ends the run at
+/// that step with its reason, and `stop_when_arrived` ends it `Ok` with fewer steps.
+#[test]
+fn run_observed_sees_every_step_and_stops_where_told() {
+    use std::ops::ControlFlow;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test08_single.toml");
+    let mut s = formation_core::load(&path, &[]).unwrap();
+    let dt = s.scenario().sim.dt;
+    let mut seen = Vec::new();
+    let ended = s.run_observed(100, |sim, k| {
+        assert!((sim.time() - k as f64 * dt).abs() < 1e-9, "step {k} at t = {}", sim.time());
+        seen.push(k);
+        if k == 40 { ControlFlow::Break("enough") } else { ControlFlow::Continue(()) }
+    });
+    assert_eq!(ended, Err((40, "enough")));
+    assert_eq!((seen, s.steps_taken()), ((0..=40).collect::<Vec<_>>(), 40));
+    assert_eq!(s.run_observed(10, |_, _| ControlFlow::<()>::Continue(())), Ok(10));
+    let over = [("sim.stop_when_arrived".to_string(), "true".to_string())];
+    let mut s = formation_core::load(&path, &over).unwrap();
+    let taken = s.run_observed(6000, |_, _| ControlFlow::<()>::Continue(())).unwrap();
+    assert!(taken < 6000 && s.all_arrived(), "arrived after {taken} steps");
+    let mut again = formation_core::load(&path, &over).unwrap();
+    assert_eq!(again.run(6000), taken, "run is the same loop");
+}

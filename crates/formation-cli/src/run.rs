@@ -1,6 +1,7 @@
 //! `formation-cli run`: one scenario, a summary on stdout, optional output files.
 
 use std::io::Write;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use clap::Args;
@@ -77,26 +78,30 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     };
     let record_error = |e: formation_core::record::RecordError| Failure::Other(e.into());
     pool.install(|| -> Result<(), Failure> {
-        let stop = sim.scenario().sim.stop_when_arrived;
-        for k in 0..steps {
-            if k % args.record_every == 0 {
-                if let Some(buf) = trajectory.as_mut() {
-                    trajectory_rows(&sim, buf);
-                    last_row = Some(k);
+        // Before each step: the trajectory's and the recording's rows, the figures' frames.
+        let ended = sim.run_observed(steps, |sim, k| {
+            let mut keep = || -> Result<(), Failure> {
+                if k % args.record_every == 0 {
+                    if let Some(buf) = trajectory.as_mut() {
+                        trajectory_rows(sim, buf);
+                        last_row = Some(k);
+                    }
+                    if let Some(r) = recorder.as_mut() {
+                        r.record(sim).map_err(record_error)?;
+                    }
                 }
-                if let Some(r) = recorder.as_mut() {
-                    r.record(&sim).map_err(record_error)?;
-                }
+                figures.as_mut().map_or(Ok(()), |f| f.observe(sim, k))
+            };
+            match keep() {
+                Err(e) => ControlFlow::Break(Some(e)),
+                Ok(()) if interrupted() => ControlFlow::Break(None),
+                Ok(()) => ControlFlow::Continue(()),
             }
-            if let Some(f) = figures.as_mut() {
-                f.observe(&sim, k)?;
-            }
-            if interrupted() || (stop && sim.all_arrived()) {
-                break;
-            }
-            sim.step();
+        });
+        match ended {
+            Err((_, Some(e))) => Err(e),
+            Ok(_) | Err((_, None)) => Ok(()),
         }
-        Ok(())
     })?;
     let n = sim.steps_taken();
     if let Some(buf) = trajectory.as_mut()

@@ -403,16 +403,10 @@ impl Plan {
         };
         // As `run` does: `sim.steps` steps, or fewer once every follower has arrived when the
         // scenario asks for it. Stepping inside this worker; the pool is the sweep's.
-        let stop = scenario.sim.stop_when_arrived;
-        for _ in 0..scenario.sim.steps {
-            if interrupted() {
-                return None;
-            }
-            if stop && sim.all_arrived() {
-                break;
-            }
-            sim.step();
-        }
+        let stopped = sim.run_observed(scenario.sim.steps, |_, _| {
+            if interrupted() { std::ops::ControlFlow::Break(()) } else { std::ops::ControlFlow::Continue(()) }
+        });
+        stopped.ok()?;
         Some(Row { job, seed, outcome: Ok(sim.metrics()) })
     }
 

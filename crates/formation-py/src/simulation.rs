@@ -88,18 +88,23 @@ fn advance(slf: &Bound<'_, PySimulation>, n: u64, stop: bool) -> PyResult<u64> {
         let left = n - done;
         let (taken, arrived) = py.detach(move || {
             let start = Instant::now();
-            let mut k = 0;
-            while k < left {
-                if stop && sim.all_arrived() {
-                    return (k, true);
+            // A slice ends after SLICE of stepping (checked every 32 steps), to let signals in.
+            let sliced = |k: u64| k > 0 && k.is_multiple_of(32) && start.elapsed() >= SLICE;
+            if !stop {
+                let mut k = 0;
+                while k < left && !sliced(k) {
+                    sim.step();
+                    k += 1;
                 }
-                sim.step();
-                k += 1;
-                if k % 32 == 0 && start.elapsed() >= SLICE {
-                    break;
-                }
+                return (k, false);
             }
-            (k, false)
+            let flow = |_: &formation_core::Simulation, k: u64| {
+                if sliced(k) { std::ops::ControlFlow::Break(()) } else { std::ops::ControlFlow::Continue(()) }
+            };
+            match sim.run_observed(left, flow) {
+                Ok(k) => (k, k < left),
+                Err((k, ())) => (k, false),
+            }
         });
         drop(this);
         done += taken;

@@ -325,13 +325,30 @@ impl Simulation {
     /// Runs `n` steps, stopping early when `[sim] stop_when_arrived` holds; returns the
     /// number of steps taken.
     pub fn run(&mut self, n: u64) -> u64 {
+        match self.run_observed(n, |_, _| std::ops::ControlFlow::<()>::Continue(())) {
+            Ok(k) | Err((k, ())) => k,
+        }
+    }
+
+    /// [`Self::run`] with `observe(self, k)` called on the state before step `k` (recordings,
+    /// figures, a user's stop condition), every step; the run ends early when it returns
+    /// `Break(reason)`, giving the steps taken and the reason, or when `stop_when_arrived`
+    /// holds (`Ok`). The one run loop of the CLI, Python and the core.
+    pub fn run_observed<B>(
+        &mut self,
+        n: u64,
+        mut observe: impl FnMut(&Self, u64) -> std::ops::ControlFlow<B>,
+    ) -> Result<u64, (u64, B)> {
         let stop = self.scenario.sim.stop_when_arrived;
         for k in 0..n {
+            if let std::ops::ControlFlow::Break(reason) = observe(self, k) {
+                return Err((k, reason));
+            }
             if stop && self.all_arrived() {
-                return k;
+                return Ok(k);
             }
             self.step();
         }
-        n
+        Ok(n)
     }
 }
