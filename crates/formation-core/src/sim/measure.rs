@@ -141,12 +141,6 @@ impl Simulation {
         t
     }
 
-    /// Every row's holonomic point (2.23), the leader's included.
-    fn hp_rows(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
-        let s = &self.state;
-        (0..s.x.len()).map(|i| vehicle::hp_position([s.x[i], s.y[i]], s.heading[i], self.bodies[i].l))
-    }
-
     /// The smallest clearance (obstacle distance minus radius) of the current state.
     pub(super) fn current_clearance(&self) -> f64 {
         (self.first_body()..self.state.x.len())

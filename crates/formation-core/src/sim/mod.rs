@@ -184,9 +184,12 @@ impl Simulation {
     /// Holonomic points (m): where the control force applies (2.23). For holonomic robots
     /// this is the body centre.
     pub fn hp_positions(&self) -> Vec<[f64; 2]> {
-        (self.first_body()..self.state.x.len())
-            .map(|i| vehicle::hp_position([self.state.x[i], self.state.y[i]], self.state.heading[i], self.bodies[i].l))
-            .collect()
+        self.hp_rows().skip(self.first_body()).collect()
+    }
+    /// Every row's holonomic point (2.23), row 0 (the leader, robot or virtual) included.
+    fn hp_rows(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        let s = &self.state;
+        (0..s.x.len()).map(|i| vehicle::hp_position([s.x[i], s.y[i]], s.heading[i], self.bodies[i].l))
     }
     /// Holonomic points' velocities (m/s, 2.24) of the current state; the body velocity for
     /// holonomic robots.
