@@ -7,6 +7,7 @@ mod common_world;
 use std::path::Path;
 
 use common_world::{open_map, scenario_text, write_map};
+use formation_core::scenario::PairKernel;
 use formation_core::{Scenario, Simulation};
 
 fn sim(map: &Path, extra: &str) -> Simulation {
@@ -187,47 +188,47 @@ fn thread_count_determinism() {
             (s.positions(), s.velocities(), s.sonar_readings().to_vec())
         })
     };
-    for kernel in ["auto", "portable"] {
+    for kernel in PairKernel::available().into_iter().map(PairKernel::name) {
         let one = run(1, kernel);
         assert_eq!(one, run(2, kernel), "{kernel}");
         assert_eq!(one, run(3, kernel), "{kernel}");
     }
 }
 
-/// Whether this CPU runs the 8-lane AVX-512 pair kernel under `sim.kernel = "auto"`.
-fn has_avx512() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
-/// The machine's kernel (8 lanes on AVX-512) and the portable one differ in the last bits
-/// of forces only: after 2 000 steps of Test 5 the robots are within a micrometre. Without
-/// AVX-512, `auto` is the portable kernel: then the two runs must be the same bits, and the
-/// test says that the comparison of two kernels was not possible here.
+/// Every kernel this CPU has tells the same story: `portable` and `avx2` (the same arithmetic
+/// in one AVX2 register) the same bits, `avx512` (1/r from `vrsqrt14pd`, refined) the same
+/// robots within a micrometre after 2 000 steps of Test 5, with other last bits. A kernel the
+/// CPU lacks is reported as skipped, and `auto` is the widest it has.
 #[test]
-fn both_pair_kernels_tell_the_same_story() {
+fn every_pair_kernel_tells_the_same_story() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test05.toml");
-    let run = |kernel: &str| {
-        let over = [("sim.kernel".into(), format!("\"{kernel}\""))];
+    let run = |kernel: PairKernel| {
+        let over = [("sim.kernel".into(), format!("\"{}\"", kernel.name()))];
         let mut s = formation_core::load(&path, &over).unwrap();
         s.run(2000);
         s.positions()
     };
-    let (auto, portable) = (run("auto"), run("portable"));
-    if has_avx512() {
-        let worst = auto.iter().zip(&portable).map(|(a, p)| (a[0] - p[0]).hypot(a[1] - p[1])).fold(0.0, f64::max);
-        assert!(worst < 1e-6, "{worst} m apart");
-        assert_ne!(auto, portable, "auto should have run the AVX-512 kernel, whose last bits differ");
-    } else {
-        eprintln!("skipped the AVX-512 comparison: this CPU has none; auto fell back to the portable kernel");
-        assert_eq!(auto, portable, "without AVX-512, auto is the portable kernel, bit for bit");
+    let portable = run(PairKernel::Portable);
+    for kernel in [PairKernel::Avx2, PairKernel::Avx512] {
+        if !kernel.runs_here() {
+            eprintln!("skipped the {} kernel: this CPU lacks it", kernel.name());
+            continue;
+        }
+        let other = run(kernel);
+        if kernel == PairKernel::Avx2 {
+            assert_eq!(other, portable, "avx2 is the portable arithmetic, bit for bit");
+        } else {
+            let worst = other.iter().zip(&portable).map(|(a, p)| (a[0] - p[0]).hypot(a[1] - p[1])).fold(0.0, f64::max);
+            assert!(worst < 1e-6, "{worst} m apart");
+            assert_ne!(other, portable, "the AVX-512 kernel's last bits differ");
+        }
     }
+    assert_eq!(
+        run(PairKernel::Auto),
+        run(PairKernel::Auto.resolved()),
+        "auto is {}",
+        PairKernel::Auto.resolved().name()
+    );
     let err = formation_core::load(&path, &[("sim.kernel".into(), "\"fast\"".into())]).unwrap_err().to_string();
     assert!(err.contains("kernel") && err.contains("fast"), "{err}");
 }

@@ -434,14 +434,62 @@ pub enum NeighbourSearch {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum PairKernel {
-    /// The widest this CPU has: eight lanes without square root or division on x86-64 with
-    /// AVX-512F (forces to a few ulps), else `portable`. The same bits on every entry point
-    /// and thread count of one machine.
+    /// The widest this CPU has: `avx512`, else `avx2`, else `portable`. The same bits on every
+    /// entry point and thread count of one machine, and on every machine without AVX-512.
     #[default]
     Auto,
     /// Four lanes, one correctly rounded square root and division a pair: the same bits on
     /// every machine.
     Portable,
+    /// `portable`'s arithmetic, four lanes in one AVX2 register (x86-64): the same bits as
+    /// `portable`, in half the instructions.
+    Avx2,
+    /// Eight lanes with AVX-512F (x86-64): `1/r` from `vrsqrt14pd` refined to a few ulps. The
+    /// same bits on every machine that has it.
+    Avx512,
+}
+
+impl PairKernel {
+    /// Every kernel this CPU can run, the widest first, `Portable` last (never `Auto`).
+    pub fn available() -> Vec<PairKernel> {
+        [PairKernel::Avx512, PairKernel::Avx2, PairKernel::Portable].into_iter().filter(|k| k.runs_here()).collect()
+    }
+
+    /// Whether this CPU can run the kernel (`Auto` and `Portable` always).
+    pub fn runs_here(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            match self {
+                PairKernel::Auto | PairKernel::Portable => true,
+                PairKernel::Avx2 => is_x86_feature_detected!("avx2"),
+                PairKernel::Avx512 => is_x86_feature_detected!("avx512f"),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            matches!(self, PairKernel::Auto | PairKernel::Portable)
+        }
+    }
+
+    /// The kernel that runs: `Auto` resolved to the widest this CPU has; any other itself.
+    pub fn resolved(self) -> PairKernel {
+        match self {
+            PairKernel::Auto if PairKernel::Avx512.runs_here() => PairKernel::Avx512,
+            PairKernel::Auto if PairKernel::Avx2.runs_here() => PairKernel::Avx2,
+            PairKernel::Auto => PairKernel::Portable,
+            k => k,
+        }
+    }
+
+    /// The kernel's name, as `sim.kernel` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            PairKernel::Auto => "auto",
+            PairKernel::Portable => "portable",
+            PairKernel::Avx2 => "avx2",
+            PairKernel::Avx512 => "avx512",
+        }
+    }
 }
 
 /// `[sonar]`.

@@ -1,7 +1,7 @@
 //! Validation: every value a scenario can hold is checked here, once, so that the engine
 //! built from a valid scenario cannot fail.
 
-use super::{LinkConfig, RobotOverride, Scenario};
+use super::{LinkConfig, PairKernel, RobotOverride, Scenario};
 use crate::error::ScenarioError;
 use crate::potential::PotentialKind;
 
@@ -231,6 +231,18 @@ impl Scenario {
         c.non_negative("sim.kappa", s.kappa)?;
         c.non_negative("sim.f_max", s.f_max)?;
         c.non_negative("sim.v_max", s.v_max)?;
+        if !s.kernel.runs_here() {
+            let have: Vec<_> = PairKernel::available().into_iter().map(PairKernel::name).collect();
+            let lacks = if s.kernel == PairKernel::Avx512 { "AVX-512F" } else { "AVX2" };
+            return Err(c.fail(
+                "sim.kernel",
+                format!(
+                    "\"{}\" needs {lacks}, which this CPU lacks (it runs: auto, {})",
+                    s.kernel.name(),
+                    have.join(", ")
+                ),
+            ));
+        }
         if let Some(team) = &self.team {
             c.point("team.leader", team.leader)?;
             c.positive("team.spacing", team.spacing)?;
@@ -275,6 +287,21 @@ mod tests {
     }
 
     #[test]
+    fn a_kernel_is_accepted_where_the_cpu_runs_it() {
+        for kernel in [PairKernel::Auto, PairKernel::Portable, PairKernel::Avx2, PairKernel::Avx512] {
+            let text = format!("[world]\nmap = \"a.png\"\n[sim]\nkernel = \"{}\"", kernel.name());
+            match Scenario::from_toml(&text, "s.toml", Path::new("."), &[]) {
+                Ok(s) => assert!(kernel.runs_here() && s.sim.kernel == kernel),
+                Err(e) => {
+                    assert!(!kernel.runs_here(), "{kernel:?}: {e}");
+                    assert!(e.to_string().starts_with("s.toml: sim.kernel: "), "{e}");
+                    eprintln!("this CPU lacks {}: {e}", kernel.name());
+                }
+            }
+        }
+    }
+
+    #[test]
     fn impossible_values_name_their_key() {
         for (extra, key) in [
             ("[robots]\nradius = -1.0", "robots.radius"),
@@ -285,6 +312,10 @@ mod tests {
             ("[links.leader]\nbump = { a = 9.0, b = 8.0 }", "links.leader.bump"),
             ("[sim]\ndt = 0.0", "sim.dt"),
             ("[sim]\nkappa = nan", "sim.kappa"),
+            (
+                "[sim]\nkernel = \"fast\"",
+                "unknown variant `fast`, expected one of `auto`, `portable`, `avx2`, `avx512`",
+            ),
             ("[obstacles]\ndl = -2.0", "obstacles.dl"),
             ("[leader]\npath = [[1.0, nan]]", "leader.path[0][1]"),
             ("[random]\nmin = 3.0\nmax = -3.0", "random.min"),

@@ -185,26 +185,49 @@ impl<P: Profile, V: Vector> Kernel<P, V> {
         Self { x0: V::splat(x0), y0: V::splat(y0), ..*self }
     }
 
-    /// The weights `w = f(r)/r` of a vector of candidates at offsets `(dx, dy)` from robot
-    /// i, and their `r²`; zero beyond the cutoff and in the lanes `skip` masks.
+    /// The weights `w = f(r)/r` of `B` vectors of candidates at offsets `(dx, dy)` from
+    /// robot i, and their `r²`; zero beyond the cutoff and in the lanes `skip` masks.
     ///
     /// `r² = dx² + dy²` with the scalar path's operations, so the distances compared with
     /// the cutoff and the nearest distances (`√` of the least `r²`) are exact. A neighbour
     /// closer than 1e-9 m may make its weight infinite or NaN: the callers discard a row
     /// whose nearest distance is that small.
+    ///
+    /// In three phases over the `B` vectors (`r²`, then `1/r`, then the weights), so that the
+    /// inverse roots' long dependency chains sit side by side in the instruction stream and
+    /// the CPU overlaps them: one vector at a time, the chain of one vector filled the
+    /// out-of-order window and left the arithmetic units idle. The results are the same bits
+    /// for any `B`.
     #[inline(always)]
-    pub(super) fn weight<const BUMP: bool>(&self, dx: V, dy: V, skip: V::Mask) -> (V, V) {
-        let r2 = dx * dx + dy * dy;
-        let mut w = self.profile.weight(r2, V::inverse_root(r2));
-        if BUMP {
-            // β is 1 up to a and 0 beyond b = the cutoff: only the band between needs sin².
-            let [a2, b2] = self.band2.map(V::splat);
-            if V::any(r2.gt(a2) & r2.le(b2) & !skip) {
-                w = w * r2.map(|r2| self.bump.value(r2.sqrt()));
-            }
+    pub(super) fn weights<const BUMP: bool, const B: usize>(
+        &self,
+        dx: [V; B],
+        dy: [V; B],
+        skip: [V::Mask; B],
+    ) -> ([V; B], [V; B]) {
+        // Loops, not `array::from_fn` or `map`: their closures would not be compiled with the
+        // wider vectors.
+        let (mut r2, mut inv, mut w) = ([V::splat(0.0); B], [V::splat(0.0); B], [V::splat(0.0); B]);
+        for b in 0..B {
+            r2[b] = dx[b] * dx[b] + dy[b] * dy[b];
         }
-        // `r² > cut²` rather than `r² ≤ cut²`: a NaN position propagates, as in the scalar path.
-        (V::select(r2.gt(self.cut2) | skip, V::splat(0.0), w), r2)
+        for b in 0..B {
+            inv[b] = V::inverse_root(r2[b]);
+        }
+        for b in 0..B {
+            let (r2, skip) = (r2[b], skip[b]);
+            let mut wb = self.profile.weight(r2, inv[b]);
+            if BUMP {
+                // β is 1 up to a and 0 beyond b = the cutoff: only the band between needs sin².
+                let [a2, b2] = self.band2.map(V::splat);
+                if V::any(r2.gt(a2) & r2.le(b2) & !skip) {
+                    wb = wb * r2.map(|r2| self.bump.value(r2.sqrt()));
+                }
+            }
+            // `r² > cut²` rather than `r² ≤ cut²`: a NaN position propagates, as in the scalar path.
+            w[b] = V::select(r2.gt(self.cut2) | skip, V::splat(0.0), wb);
+        }
+        (w, r2)
     }
 
     /// One vector of candidates; `skip` masks the lanes to leave out.
@@ -221,7 +244,7 @@ impl<P: Profile, V: Vector> Kernel<P, V> {
     ) {
         let (zero, inf) = (V::splat(0.0), V::splat(f64::INFINITY));
         let (dx, dy) = (x - self.x0, y - self.y0);
-        let (mut w, r2) = self.weight::<BUMP>(dx, dy, skip);
+        let ([mut w], [r2]) = self.weights::<BUMP, 1>([dx], [dy], [skip]);
         if GROUPS {
             // Unlinked robots (a group leader's own members among them) repel or are ignored.
             let unlinked = if self.repulsive { V::select(w.lt(zero), w, zero) } else { zero };

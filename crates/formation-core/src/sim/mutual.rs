@@ -279,9 +279,12 @@ fn row<P: Profile, V: Vector, const BUMP: bool>(
     near2[own] = near2[own].min(acc.near2.least());
 }
 
+/// Vectors of partners taken at once: see [`Kernel::weights`].
+const BATCH: usize = 2;
+
 /// Row k (its kernel, its running sums `acc`) against the partners `run`, whose reactions go
-/// to `out` (indexed from row `base`). The last partial vector is padded with row k's own
-/// position and masked.
+/// to `out` (indexed from row `base`): [`BATCH`] vectors at a time, then the vectors left
+/// one at a time, the last partial one padded with row k's own position and masked.
 #[inline(always)]
 fn partner_run<P: Profile, V: Vector, const BUMP: bool>(
     kernel: &Kernel<P, V>,
@@ -294,49 +297,69 @@ fn partner_run<P: Profile, V: Vector, const BUMP: bool>(
     let w = V::LANES;
     let at = run.start - base..run.end - base;
     let [fx, fy, near2] = out.columns_mut().map(|c| &mut c[at.clone()]);
-    let full = run.len() / w * w;
-    let (xc, x_rest) = xs[run.clone()].split_at(full);
-    let (yc, y_rest) = ys[run].split_at(full);
-    let (fxc, fx_rest) = fx.split_at_mut(full);
-    let (fyc, fy_rest) = fy.split_at_mut(full);
-    let (nc, n_rest) = near2.split_at_mut(full);
+    let (xs, ys) = (&xs[run.clone()], &ys[run]);
+    let batched = xs.len() / (w * BATCH) * (w * BATCH);
+    let full = xs.len() / w * w;
     // `chunks_exact` so that the loads and stores carry no bounds checks.
-    let react = fxc.chunks_exact_mut(w).zip(fyc.chunks_exact_mut(w)).zip(nc.chunks_exact_mut(w));
-    for ((x, y), ((rx, ry), rn)) in xc.chunks_exact(w).zip(yc.chunks_exact(w)).zip(react) {
-        let (x, y) = (V::load(x), V::load(y));
-        let react = [rx, ry, rn].map(|v| (V::load(v), v));
-        pair::<P, V, BUMP>(kernel, acc, [x, y], react, V::none());
+    let mut start = 0;
+    for (step, end, many) in [(w * BATCH, batched, true), (w, full, false)] {
+        let cols = [&xs[start..end], &ys[start..end]];
+        let react = [&mut fx[start..end], &mut fy[start..end], &mut near2[start..end]];
+        let [rx, ry, rn] = react.map(|v| v.chunks_exact_mut(step));
+        let positions = cols[0].chunks_exact(step).zip(cols[1].chunks_exact(step));
+        for ((x, y), ((rx, ry), rn)) in positions.zip(rx.zip(ry).zip(rn)) {
+            if many {
+                pairs::<P, V, BUMP, BATCH>(kernel, acc, [x, y], [rx, ry, rn], [V::none(); BATCH]);
+            } else {
+                pairs::<P, V, BUMP, 1>(kernel, acc, [x, y], [rx, ry, rn], [V::none()]);
+            }
+        }
+        start = end;
     }
-    let rest = x_rest.len();
+    let rest = xs.len() - full;
     if rest > 0 {
         let (x0, y0) = (kernel.x0.least(), kernel.y0.least());
-        let (x, y) = (V::load_partial(x_rest, x0), V::load_partial(y_rest, y0));
-        let react =
-            [(fx_rest, 0.0), (fy_rest, 0.0), (n_rest, f64::INFINITY)].map(|(v, fill)| (V::load_partial(v, fill), v));
-        pair::<P, V, BUMP>(kernel, acc, [x, y], react, V::from_lane(rest));
+        let (mut x, mut y) = ([x0; 8], [y0; 8]);
+        let (mut rx, mut ry, mut rn) = ([0.0; 8], [0.0; 8], [f64::INFINITY; 8]);
+        for (pad, v) in [(&mut x, &xs[full..]), (&mut y, &ys[full..]), (&mut rx, &fx[full..]), (&mut ry, &fy[full..])] {
+            pad[..rest].copy_from_slice(v);
+        }
+        rn[..rest].copy_from_slice(&near2[full..]);
+        let react = [&mut rx[..w], &mut ry[..w], &mut rn[..w]];
+        pairs::<P, V, BUMP, 1>(kernel, acc, [&x[..w], &y[..w]], react, [V::from_lane(rest)]);
+        for (v, pad) in [(&mut fx[full..], &rx), (&mut fy[full..], &ry), (&mut near2[full..], &rn)] {
+            v.copy_from_slice(&pad[..rest]);
+        }
     }
 }
 
-/// One vector of partners j of robot k: their pair forces added to k's running sums and
-/// taken from theirs (`react`: their sums, and where they go), the least `r²` to both;
-/// `skip` masks lanes to leave out.
+/// `B` vectors of partners j of robot k (positions `x`, `y`, their sums `react`, `B·LANES`
+/// entries each): their pair forces added to k's running sums `acc` and taken from theirs,
+/// the least `r²` to both; `skip` masks lanes to leave out.
 #[inline(always)]
-fn pair<P: Profile, V: Vector, const BUMP: bool>(
+fn pairs<P: Profile, V: Vector, const BUMP: bool, const B: usize>(
     kernel: &Kernel<P, V>,
     acc: &mut Lanes<V>,
-    [x, y]: [V; 2],
-    [(fx, fx_out), (fy, fy_out), (near2, near2_out)]: [(V, &mut [f64]); 3],
-    skip: V::Mask,
+    [x, y]: [&[f64]; 2],
+    [rx, ry, rn]: [&mut [f64]; 3],
+    skip: [V::Mask; B],
 ) {
-    let (dx, dy) = (x - kernel.x0, y - kernel.y0);
-    let (w, r2) = kernel.weight::<BUMP>(dx, dy, skip);
-    let r2 = V::select(skip, V::splat(f64::INFINITY), r2);
-    acc.fx = w.mul_add(dx, acc.fx);
-    acc.fy = w.mul_add(dy, acc.fy);
-    acc.near2 = r2.min(acc.near2);
-    w.neg_mul_add(dx, fx).store(fx_out);
-    w.neg_mul_add(dy, fy).store(fy_out);
-    r2.min(near2).store(near2_out);
+    let w = V::LANES;
+    let (mut dx, mut dy) = ([V::splat(0.0); B], [V::splat(0.0); B]);
+    for b in 0..B {
+        (dx[b], dy[b]) = (V::load(&x[b * w..]) - kernel.x0, V::load(&y[b * w..]) - kernel.y0);
+    }
+    let (ws, r2) = kernel.weights::<BUMP, B>(dx, dy, skip);
+    for b in 0..B {
+        let (w_b, at) = (ws[b], b * w..(b + 1) * w);
+        let r2 = V::select(skip[b], V::splat(f64::INFINITY), r2[b]);
+        acc.fx = w_b.mul_add(dx[b], acc.fx);
+        acc.fy = w_b.mul_add(dy[b], acc.fy);
+        acc.near2 = r2.min(acc.near2);
+        w_b.neg_mul_add(dx[b], V::load(&rx[at.clone()])).store(&mut rx[at.clone()]);
+        w_b.neg_mul_add(dy[b], V::load(&ry[at.clone()])).store(&mut ry[at.clone()]);
+        r2.min(V::load(&rn[at.clone()])).store(&mut rn[at]);
+    }
 }
 
 #[cfg(test)]
@@ -345,8 +368,11 @@ mod tests {
     use crate::potential::{Bump, PotentialKind};
     use rand::{RngExt, SeedableRng};
 
-    /// Both kernels: what the machine has, and the portable one.
-    const KERNELS: [PairKernel; 2] = [PairKernel::Auto, PairKernel::Portable];
+    /// Every kernel this CPU can run (the ones it lacks are reported by
+    /// `simd::tests::vector_operations_match_scalar_arithmetic`).
+    fn kernels() -> Vec<PairKernel> {
+        PairKernel::available()
+    }
 
     /// A pass over `xs`, `ys` (and `grid`) on a pool of `threads` threads.
     fn pass_on(
@@ -396,7 +422,7 @@ mod tests {
         for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
             for bump in [None, Some(Bump { a: 9.0, b: 12.0 })] {
                 let sizes = [2, 3, 4, 5, 6, 7, 8, 9, 17, 130, 259, 700];
-                for (n, kernel) in sizes.into_iter().flat_map(|n| KERNELS.map(|k| (n, k))) {
+                for (n, kernel) in sizes.into_iter().flat_map(|n| kernels().into_iter().map(move |k| (n, k))) {
                     let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
                     let spread = (n as f64).sqrt() * 2.0;
                     let (mut xs, mut ys) = scattered(&mut rng, n, spread);
@@ -443,7 +469,7 @@ mod tests {
         let (xs, ys) = scattered(&mut rng, n, 20.0);
         let link = LinkParams { kind: PotentialKind::CubicLog, xi: 0.8, d0: 3.0, d1: 30.0, bump: None };
         let mut m = MutualPass::default();
-        for kernel in KERNELS {
+        for kernel in kernels() {
             assert!(m.run(&xs, &ys, None, &link, kernel));
             let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
             for i in 1..n {
@@ -467,10 +493,13 @@ mod tests {
             assert!(m.blocks.len() > 2);
             (1..n).map(|i| m.row(i, None).map(|(fx, fy, near, _)| [fx, fy, near].map(f64::to_bits))).collect::<Vec<_>>()
         };
-        for kernel in KERNELS {
+        for kernel in kernels() {
             let one = sums(1, kernel);
             assert_eq!(one, sums(2, kernel), "{kernel:?}");
             assert_eq!(one, sums(3, kernel), "{kernel:?}");
+            if kernel == PairKernel::Avx2 {
+                assert_eq!(one, sums(1, PairKernel::Portable), "avx2 is the portable arithmetic, bit for bit");
+            }
         }
     }
 
@@ -498,10 +527,10 @@ mod tests {
                     let m = pass_on(threads, [&xs, &ys], Some(&grid), &link, kernel);
                     (1..n).map(|i| m.row(i, Some(&grid))).collect::<Vec<_>>()
                 };
-                let one = sums(1, PairKernel::Auto);
-                assert_eq!(one, sums(2, PairKernel::Auto), "n={n}");
-                let portable = sums(1, PairKernel::Portable);
-                assert_eq!(portable, sums(2, PairKernel::Portable), "n={n}");
+                let by_kernel: Vec<_> = kernels().into_iter().map(|k| (k, sums(1, k))).collect();
+                for (kernel, one) in &by_kernel {
+                    assert_eq!(*one, sums(2, *kernel), "{kernel:?} n={n}");
+                }
                 for i in 1..n {
                     let (mut fx, mut fy, mut near, mut scale) = (0.0, 0.0, f64::INFINITY, 0.0);
                     for j in (1..n).filter(|&j| j != i) {
@@ -513,7 +542,7 @@ mod tests {
                             (fx, fy, scale) = (fx + f * dx / r, fy + f * dy / r, scale + f.abs());
                         }
                     }
-                    for (kernel, sums) in KERNELS.iter().zip([&one, &portable]) {
+                    for (kernel, sums) in &by_kernel {
                         let what = format!("{bump:?} {kernel:?} n={n} i={i}");
                         match sums[i - 1] {
                             Some((gx, gy, g_near, _)) => {

@@ -338,8 +338,11 @@ mod tests {
     use crate::scenario::Scenario;
     use rand::{RngExt, SeedableRng};
 
-    /// Both kernels: what the machine has, and the portable one.
-    const KERNELS: [PairKernel; 2] = [PairKernel::Auto, PairKernel::Portable];
+    /// Every kernel this CPU can run (the ones it lacks are reported by
+    /// `simd::tests::vector_operations_match_scalar_arithmetic`).
+    fn kernels() -> Vec<PairKernel> {
+        PairKernel::available()
+    }
 
     /// The pass over every pair of `xs`, `ys` linked by `t`, on `kernel`'s vectors.
     fn all_pairs<'a>(
@@ -411,9 +414,8 @@ mod tests {
                 } else {
                     flat(n, link)
                 };
-                for (fast, kernel) in
-                    [(false, PairKernel::Portable), (true, PairKernel::Portable), (true, PairKernel::Auto)]
-                {
+                let fast = kernels().into_iter().map(|k| (true, k));
+                for (fast, kernel) in std::iter::once((false, PairKernel::Portable)).chain(fast) {
                     let p = all_pairs(&xs, &ys, &t, false, kernel);
                     let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
                     for i in 1..n {
@@ -474,7 +476,7 @@ mod tests {
         for kind in [PotentialKind::Quadratic, PotentialKind::Conic, PotentialKind::CubicLog] {
             for bump in [None, Some(Bump { a: 9.0, b: 12.0 })] {
                 let sizes = [2, 3, 4, 5, 6, 9, 10, 11, 12, 13, 17, 40, 67, 150];
-                for (n, kernel) in sizes.into_iter().flat_map(|n| KERNELS.map(|k| (n, k))) {
+                for (n, kernel) in sizes.into_iter().flat_map(|n| kernels().into_iter().map(move |k| (n, k))) {
                     for (shape, leader_is_body) in [(0, false), (0, true), (1, true), (2, false), (3, true)] {
                         let (xs, ys) = random_team(&mut rng, n, if n > 100 { 60.0 } else { 15.0 });
                         let link = LinkParams { kind, xi: 0.8, d0: 3.0, d1: 12.0, bump };
@@ -543,8 +545,9 @@ mod tests {
         let zero = LinkParams { xi: 0.0, ..link };
         for (gap, repels) in [(1.0, true), (6.0, false)] {
             let (xs, ys) = (vec![-50.0, 0.0, gap], vec![0.0; 3]);
-            for (unlinked, kernel) in
-                [Unlinked::Repulsive, Unlinked::None].into_iter().flat_map(|u| KERNELS.map(|k| (u, k)))
+            for (unlinked, kernel) in [Unlinked::Repulsive, Unlinked::None]
+                .into_iter()
+                .flat_map(|u| kernels().into_iter().map(move |k| (u, k)))
             {
                 // Robot 1 a green, robot 2 a blue group's leader: different formations.
                 let name = if unlinked == Unlinked::Repulsive { "repulsive" } else { "none" };
