@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use formation_core::metrics::{CONTACT_HYSTERESIS, CONTACT_SLACK};
+use formation_core::vehicle::RobotKind;
 use formation_core::{Scenario, Simulation};
 
 fn repo(path: &str) -> PathBuf {
@@ -188,5 +189,33 @@ fn every_shipped_map_scenario_brings_its_team_home_untouched() {
         assert!(m.min_obstacle_clearance_m.is_some_and(|c| c > 0.0), "{name}: {m:?}");
         assert!(w.wall_overlap < 0.0 && w.pair_overlap < 0.0, "{name}: overlaps {} {}", w.wall_overlap, w.pair_overlap);
         assert_metrics_match(&name, &sim, &w);
+    }
+}
+
+/// Holonomic teams, whose least pair distance the metrics take from the pair pass's nearest
+/// distances when those are exact (over all pairs, or within the grid's reach): the metrics
+/// agree with the trajectory after every step, over all pairs and over the grid, with and
+/// without the contact model. Test 2 packs 45 robots into a disc (many contacts); Test 5
+/// shakes them with random forces.
+#[test]
+fn a_holonomic_teams_metrics_agree_with_its_trajectory_every_step() {
+    for world in ["worlds/thesis/test02.toml", "worlds/thesis/test05.toml"] {
+        for neighbours in ["all-pairs", "grid"] {
+            for model in ["none", "resolve"] {
+                let what = format!("{world} {neighbours} {model}");
+                let mut sim = load(
+                    world,
+                    &[("physics.contacts", &format!("{model:?}")), ("sim.neighbours", &format!("{neighbours:?}"))],
+                );
+                let robots = &sim.scenario().robots;
+                assert!(robots.kind == RobotKind::Holonomic && robots.overrides.is_empty(), "{what}: holonomic");
+                let mut w = Witness::new();
+                for step in 0..300 {
+                    w.observe(&sim);
+                    sim.step();
+                    assert_metrics_match(&format!("{what} step {step}"), &sim, &w);
+                }
+            }
+        }
     }
 }

@@ -19,7 +19,9 @@ Sonar: left out of the NumPy and Numba steps, and off in the engine (`bearings_d
 for the compared column; the column `engine+sonar` times the engine with its default
 8-bearing ring on the same empty map, so the cost of sensing is visible beside it.
 `engine` runs the kernel the core picks for this CPU (`sim.kernel = "auto"`: on AVX-512,
-8 lanes without sqrt or division); `engine-portable` the 4-lane sqrt/div one.
+8 lanes without sqrt or division; on AVX2, the portable arithmetic in one 256-bit register);
+`engine-portable` the 4-lane sqrt/div one as a default x86-64 build compiles it (SSE2). The
+header prints the CPU's flags and the kernel `auto` ran.
 
 Floors: `floor` is N² pairs at one sqrt and one division each (the portable kernel's
 bound), `floor½` half of it (each pair once); `floor½-fma` the AVX-512 kernel's, each
@@ -100,6 +102,14 @@ def machine() -> dict:
     else:
         info["numba"] = f"not available: {NUMBA_ERROR}"
     info["formation"] = formation.__version__
+    info["kernel"] = formation.PAIR_KERNELS[0]
+    flags = set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = set(next((ln for ln in f if ln.startswith("flags")), "").split())
+    except OSError:
+        pass
+    info["cpu_flags"] = {f: f in flags for f in ("avx512f", "avx2", "fma")}
     info["formation_module"] = formation._formation.__file__
     return info
 
@@ -324,6 +334,8 @@ def main() -> None:
     load0 = os.getloadavg()
     print(f"machine: {info.get('Model name', platform.processor())}, {info['cores']} cores; load average {load0[0]:.2f}")
     print(f"formation {info['formation']} ({info['formation_module']}), numpy {info['numpy']}, numba {info['numba']}")
+    has = ", ".join(f"{f} {'yes' if v else 'no'}" for f, v in info["cpu_flags"].items())
+    print(f"CPU flags: {has}; `engine` runs sim.kernel = auto = {info['kernel']} (this CPU runs {', '.join(formation.PAIR_KERNELS)})")
     if info["openblas_env"]:
         print(f"note: {info['openblas_env']} set; unset both for this command to benchmark NumPy fairly")
     print(f"BLAS: {info['blas']}")

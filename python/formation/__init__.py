@@ -22,6 +22,7 @@ writes an 8-bit RGB PNG, e.g. a bitmap world, with the standard library only.
 from formation._formation import (
     METRIC_NAMES,
     METRIC_OPTIONAL,
+    PAIR_KERNELS,
     FormationError,
     ScenarioError,
     Simulation,
@@ -35,6 +36,7 @@ from formation.sweep import sweep
 __all__ = [
     "METRIC_NAMES",
     "METRIC_OPTIONAL",
+    "PAIR_KERNELS",
     "FormationError",
     "ScenarioError",
     "Simulation",

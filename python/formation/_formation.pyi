@@ -8,13 +8,16 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["FormationError", "ScenarioError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "__version__"]
+__all__ = ["FormationError", "ScenarioError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "PAIR_KERNELS", "__version__"]
 
 __version__: str
 #: The metric names in their fixed order (the core's ``Metrics::NAMES``, the CLI's columns).
 METRIC_NAMES: tuple[str, ...]
 #: The metrics a run may leave out (no goal, no differential robots, < 2 bodies, one group).
 METRIC_OPTIONAL: tuple[str, ...]
+#: The ``sim.kernel`` values this CPU runs besides ``"auto"``, the widest first: ``"auto"`` is
+#: the first, and ``"portable"``, the same bits on every machine, the last.
+PAIR_KERNELS: tuple[str, ...]
 
 class FormationError(Exception):
     """Base class of the errors raised by formation.

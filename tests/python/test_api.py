@@ -330,3 +330,23 @@ def test_scenario_toml_round_trips(sim: Simulation):
     text = sim.scenario_toml()
     again = Simulation.from_toml(text, base_dir=TEST08.parent)
     assert again.scenario_toml() == text
+
+
+def test_pair_kernels_are_the_cpus_and_agree():
+    # PAIR_KERNELS: what this CPU runs, the widest first, portable last; each runs, avx2 is
+    # portable's arithmetic bit for bit, and a kernel the CPU lacks is refused by name.
+    kernels = formation.PAIR_KERNELS
+    assert kernels[-1] == "portable" and set(kernels) <= {"avx512", "avx2", "portable"}
+    runs = {}
+    for kernel in ("auto", *kernels):
+        s = Simulation.from_file(TEST08, overrides={"sim.kernel": kernel, "sim.stop_when_arrived": False})
+        s.step(200)
+        runs[kernel] = s.positions()
+    assert np.array_equal(runs["auto"], runs[kernels[0]])
+    if "avx2" in kernels:
+        assert np.array_equal(runs["avx2"], runs["portable"])
+    for lacking in {"avx512", "avx2"} - set(kernels):
+        with pytest.raises(formation.ScenarioError, match="sim.kernel") as e:
+            Simulation.from_file(TEST08, overrides={"sim.kernel": lacking})
+        assert e.value.key == "sim.kernel"
+        print(f"this CPU lacks {lacking}: {e.value}")

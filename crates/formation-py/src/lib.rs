@@ -21,5 +21,8 @@ fn _formation(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("METRIC_NAMES", pyo3::types::PyTuple::new(m.py(), formation_core::Metrics::NAMES)?)?;
     m.add("METRIC_OPTIONAL", pyo3::types::PyTuple::new(m.py(), formation_core::Metrics::OPTIONAL)?)?;
+    let kernels = formation_core::scenario::PairKernel::available();
+    let names = kernels.into_iter().map(formation_core::scenario::PairKernel::name);
+    m.add("PAIR_KERNELS", pyo3::types::PyTuple::new(m.py(), names)?)?;
     Ok(())
 }

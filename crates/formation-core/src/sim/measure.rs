@@ -148,12 +148,13 @@ impl Simulation {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Folds the state at t (and the distances the passes measured on it) into the metrics.
+    /// Folds the state at t (and the distances the passes measured on it, exact up to
+    /// `seen`, the pair pass's reach) into the metrics.
     ///
     /// The per-robot terms are counts, minima and maxima, which any grouping of the robots
     /// gives to the bit, so they are folded in parallel; the one sum of floats (the turn
     /// rates) runs over the differential robots in index order.
-    pub(super) fn observe(&mut self) {
+    pub(super) fn observe(&mut self, seen: f64) {
         let n = self.state.x.len();
         let first = self.first_body();
         let t = &mut self.measurements;
@@ -210,7 +211,14 @@ impl Simulation {
         // robots whose HP-nearest distance, less the HP offsets, is within the larger reach
         // (for a holonomic team the offsets are 0 and the bounds exact).
         let touch = 2.0 * r_max + CONTACT_HYSTERESIS;
-        let wanted = t.min_pair.min(tally.upper);
+        // Where every HP is its body's centre (no offsets) and the least nearest distance is
+        // within the pass's reach, that least is the least centre distance itself, √ of the
+        // same r² the search would take: the search is left the pairs that may touch.
+        let exact = l_max == 0.0 && tally.upper <= seen;
+        if exact {
+            t.min_pair = t.min_pair.min(tally.upper);
+        }
+        let wanted = if exact { touch } else { t.min_pair.min(tally.upper) };
         let reach = if wanted.is_finite() { touch.max(wanted) } else { touch };
         t.candidates.clear();
         t.candidates.extend((1..n).filter(|&i| nearest[i] - bodies[i].l - l_max <= reach));

@@ -219,7 +219,7 @@ impl Simulation {
         }
 
         // 3. Metrics read the state at t, before it moves.
-        self.observe();
+        self.observe(if use_grid { self.neighbour_reach() } else { f64::INFINITY });
 
         // 4. Integration, each robot on its own (in parallel: no robot reads another's).
         let resolve = self.scenario.physics.contacts == ContactModel::Resolve;
