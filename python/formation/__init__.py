@@ -9,7 +9,8 @@ A Rust engine (``formation._formation``) under a small Python package::
     sim.metrics()                  # dict, the names of docs/ARCHITECTURE.md
 
 Errors: ``FormationError`` is the root; ``ScenarioError`` and ``WorldError`` are also
-``ValueError``; a missing scenario or map file raises ``FileNotFoundError``.
+``ValueError``; ``UnknownKeyError`` is the ``ScenarioError`` of a key the format does not
+have; a missing scenario or map file raises ``FileNotFoundError``.
 ``formation.plot.plot(sim)`` draws a simulation with matplotlib (optional).
 ``formation.sweep(path, grid={"sim.kappa": [1.5, 2.0]}, seeds=2)`` runs a parameter sweep
 (the CLI's ``sweep``), here, on a process pool or on a dask cluster.
@@ -26,6 +27,7 @@ from formation._formation import (
     FormationError,
     ScenarioError,
     Simulation,
+    UnknownKeyError,
     VecSimulation,
     WorldError,
     __version__,
@@ -40,6 +42,7 @@ __all__ = [
     "FormationError",
     "ScenarioError",
     "Simulation",
+    "UnknownKeyError",
     "VecSimulation",
     "WorldError",
     "__version__",

@@ -8,7 +8,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["FormationError", "ScenarioError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "PAIR_KERNELS", "__version__"]
+__all__ = ["FormationError", "ScenarioError", "UnknownKeyError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "PAIR_KERNELS", "__version__"]
 
 __version__: str
 #: The metric names in their fixed order (the core's ``Metrics::NAMES``, the CLI's columns).
@@ -34,6 +34,9 @@ class FormationError(Exception):
 
 class ScenarioError(FormationError, ValueError):
     """A scenario that cannot be read or is invalid (names the file, key or line)."""
+
+class UnknownKeyError(ScenarioError):
+    """A scenario key the format does not have; ``key`` is the dotted key."""
 
 class WorldError(FormationError, ValueError):
     """A world (map) that cannot be used (names the file and pixel)."""

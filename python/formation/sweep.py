@@ -56,7 +56,14 @@ from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import Executor
 from typing import Any
 
-from formation._formation import METRIC_NAMES, METRIC_OPTIONAL, FormationError, ScenarioError, Simulation
+from formation._formation import (
+    METRIC_NAMES,
+    METRIC_OPTIONAL,
+    FormationError,
+    ScenarioError,
+    Simulation,
+    UnknownKeyError,
+)
 
 __all__ = ["METRIC_NAMES", "sweep"]
 
@@ -91,11 +98,13 @@ def _check_key(path: str, key: str, first: Any, fixed: dict[str, Any]) -> None:
     scenario with it: unknown when the error is about one of the key's own segments."""
     try:
         Simulation.from_file(path, overrides={key: first, **fixed})
+    except UnknownKeyError as e:
+        # The key itself, or a table on its path, is not in the format.
+        if key == e.key or key.startswith(f"{e.key}."):
+            raise UnknownKeyError(f"grid key {key!r}: not a scenario key ({e})") from None
     except ScenarioError as e:
-        message = str(e)
-        field = message.split("unknown field `", 1)[1].split("`", 1)[0] if "unknown field `" in message else None
-        if message.startswith("--set ") or field in key.split("."):
-            raise ScenarioError(f"grid key {key!r}: not a scenario key ({message})") from None
+        if str(e).startswith("--set "):
+            raise UnknownKeyError(f"grid key {key!r}: not a scenario key ({e})") from None
     except _RUN_ERRORS:
         pass  # a known key with a value the scenario refuses: _check_values names it
 

@@ -341,7 +341,7 @@ def test_pair_kernels_are_the_cpus_and_agree():
     for kernel in ("auto", *kernels):
         s = Simulation.from_file(TEST08, overrides={"sim.kernel": kernel, "sim.stop_when_arrived": False})
         s.step(200)
-        runs[kernel] = s.positions()
+        runs[kernel] = s.positions
     assert np.array_equal(runs["auto"], runs[kernels[0]])
     if "avx2" in kernels:
         assert np.array_equal(runs["avx2"], runs["portable"])

@@ -26,17 +26,26 @@ def test_tree():
 
 
 def test_unknown_key_names_key_and_line(tiny_world: Path):
+    # An UnknownKeyError (a ScenarioError) whose `key` is the dotted key.
+    assert issubclass(formation.UnknownKeyError, ScenarioError)
     text = tiny_world.read_text() + "\n[robots]\nradiuss = 1.0\n"
-    with pytest.raises(ScenarioError, match=r"<string>:\d+:.*radiuss"):
+    with pytest.raises(formation.UnknownKeyError, match=r"<string>:\d+:.*radiuss") as e:
         Simulation.from_toml(text, base_dir=tiny_world.parent)
+    assert (e.value.key, e.value.line) == ("robots.radiuss", text.count("\n") - 0)
     bad = tiny_world.with_name("bad.toml")
     bad.write_text(text)
-    with pytest.raises(ScenarioError, match=r"bad\.toml:\d+:.*radiuss"):
+    with pytest.raises(formation.UnknownKeyError, match=r"bad\.toml:\d+:.*radiuss") as e:
         Simulation.from_file(bad)
-    with pytest.raises(ScenarioError, match="wrld"):
+    assert e.value.key == "robots.radiuss" and e.value.path == str(bad)
+    with pytest.raises(formation.UnknownKeyError, match="wrld") as e:
         Simulation.from_dict({"world": {"map": "tiny.png"}, "wrld": {}}, base_dir=tiny_world.parent)
-    with pytest.raises(ScenarioError, match="xii"):
+    assert e.value.key == "wrld"
+    with pytest.raises(formation.UnknownKeyError, match="xii") as e:
         Simulation.from_file(TEST08, overrides={"links.vehicle.xii": 0.4})
+    assert e.value.key == "links.vehicle.xii"
+    with pytest.raises(ScenarioError) as e:
+        Simulation.from_file(TEST08, overrides={"robots.radius": -1.0})
+    assert not isinstance(e.value, formation.UnknownKeyError) and e.value.key == "robots.radius"
 
 
 def test_syntax_error():
@@ -127,7 +136,7 @@ def test_errors_carry_key_path_line_and_pixel(tiny_world: Path):
     with pytest.raises(ScenarioError) as info:
         Simulation.from_file(bad)
     e = info.value
-    assert (e.key, e.path, e.pixel) == (None, str(bad), None)
+    assert (e.key, e.path, e.pixel) == ("robots.radiuss", str(bad), None)
     assert e.line == bad.read_text().splitlines().index("radiuss = 1.0") + 1
     with pytest.raises(ScenarioError) as info:
         Simulation.from_file(tiny_world, overrides={"robots.radius": -0.25})

@@ -93,7 +93,12 @@ def test_a_simulation_is_used_by_one_thread_at_a_time():
     try:
         while not reads and thread.is_alive():  # the reader is running before the step starts
             time.sleep(0.001)
-        sim.step(20000)
+        while True:
+            try:
+                sim.step(20000)
+                break
+            except RuntimeError as e:  # the reader held it for a read just then: the step did not start
+                assert "borrow" in str(e) and sim.steps_taken == 0, e
     finally:
         stop.set()
         thread.join()

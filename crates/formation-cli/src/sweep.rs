@@ -320,15 +320,16 @@ fn check_key(scenario: &Path, axis: &Axis) -> Result<(), Failure> {
     let Some(value) = axis.values.first() else { return Ok(()) };
     match Scenario::from_file(scenario, &[(axis.key.clone(), value.text.clone())]) {
         Err(e @ formation_core::ScenarioError::Override(_)) => Err(unknown(&e.to_string())),
-        Err(e @ formation_core::ScenarioError::Parse { .. }) => {
-            let message = e.to_string();
-            // serde: "unknown field `xii`, expected one of ...".
-            let field = message.split("unknown field `").nth(1).and_then(|s| s.split('`').next());
-            if field.is_some_and(|f| axis.key.split('.').any(|p| p == f)) { Err(unknown(&message)) } else { Ok(()) }
-        }
+        Err(e) if is_unknown(&e, &axis.key) => Err(unknown(&e.to_string())),
         // Loads, or a known key with a value the scenario refuses: an error row later.
         _ => Ok(()),
     }
+}
+
+/// Whether `e` says that `key` itself, or a table on its path, is not in the format.
+fn is_unknown(e: &formation_core::ScenarioError, key: &str) -> bool {
+    matches!(e, formation_core::ScenarioError::UnknownKey { key: unknown, .. }
+        if key == unknown || key.starts_with(&format!("{unknown}.")))
 }
 
 /// Every value of `axis`, set alone over the unswept scenario, must load: a value the

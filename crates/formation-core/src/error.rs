@@ -81,6 +81,18 @@ pub enum ScenarioError {
         /// What the parser said, on one line.
         message: String,
     },
+    /// A key the scenario format does not have (a misspelling, a table that does not take it).
+    #[error("{file}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    UnknownKey {
+        /// The file (or `<string>`).
+        file: String,
+        /// The 1-based line of the key, where known.
+        line: Option<usize>,
+        /// The dotted key, e.g. `links.vehicle.xii`.
+        key: String,
+        /// What the parser said, on one line.
+        message: String,
+    },
     /// A value that parses but is impossible (a negative radius, d1 ≤ d0, NaN, …).
     #[error("{file}: {key}: {message}")]
     Invalid {

@@ -1,7 +1,8 @@
 //! The exception tree and the mapping of core errors onto it.
 //!
 //! `FormationError(Exception)` is the root; `ScenarioError` and `WorldError` are also
-//! `ValueError`s (bad configuration is a bad value). A scenario or map file that does not
+//! `ValueError`s (bad configuration is a bad value), and `UnknownKeyError` is the
+//! `ScenarioError` of a key the format does not have. A scenario or map file that does not
 //! exist raises the builtin `FileNotFoundError` (other I/O failures the matching `OSError`
 //! subclass), with `filename` set, so that `except FileNotFoundError` works as everywhere
 //! else in Python. Every one of them carries `key`, `path`, `line` and `pixel` attributes,
@@ -20,6 +21,7 @@ use pyo3::types::{PyDict, PyTuple, PyType};
 static FORMATION_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static SCENARIO_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static WORLD_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static UNKNOWN_KEY_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 /// The public module the classes say they belong to (`formation.ScenarioError`).
 const PUBLIC_MODULE: &str = "formation";
@@ -62,6 +64,16 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         )
         .map(Bound::unbind)
     })?;
+    let unknown = UNKNOWN_KEY_ERROR.get_or_try_init(py, || {
+        new_class(
+            py,
+            "UnknownKeyError",
+            &[scenario.bind(py).clone()],
+            "A scenario key the format does not have (a misspelling, a table that does not take \
+             it); `key` is the dotted key.",
+        )
+        .map(Bound::unbind)
+    })?;
     let world = WORLD_ERROR.get_or_try_init(py, || {
         new_class(
             py,
@@ -74,6 +86,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     })?;
     m.add("FormationError", root.bind(py))?;
     m.add("ScenarioError", scenario.bind(py))?;
+    m.add("UnknownKeyError", unknown.bind(py))?;
     m.add("WorldError", world.bind(py))?;
     Ok(())
 }
@@ -96,6 +109,9 @@ impl Place {
         match e {
             ScenarioError::Io { path, .. } => Self { path: Some(path.display().to_string()), ..Self::default() },
             ScenarioError::Parse { file: f, line, .. } => Self { path: file(f), line: *line, ..Self::default() },
+            ScenarioError::UnknownKey { file: f, line, key, .. } => {
+                Self { key: Some(key.clone()), path: file(f), line: *line, ..Self::default() }
+            }
             ScenarioError::Invalid { file: f, key, .. } => {
                 Self { key: Some(key.clone()), path: file(f), ..Self::default() }
             }
@@ -162,6 +178,7 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
         Error::Scenario(e) => {
             let err = match &e {
                 ScenarioError::Io { path, source } => os_error(py, path, source),
+                e @ ScenarioError::UnknownKey { .. } => raise(py, &UNKNOWN_KEY_ERROR, e.to_string()),
                 e => raise(py, &SCENARIO_ERROR, e.to_string()),
             };
             Place::of_scenario(&e).attach(py, err)

@@ -22,10 +22,10 @@ impl Scenario {
         base_dir: &Path,
         overrides: &[(String, String)],
     ) -> Result<Self, ScenarioError> {
-        let parse_error = |e: toml::de::Error| ScenarioError::Parse {
-            file: name.to_string(),
-            line: e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1),
-            message: one_line(e.message()),
+        let parse_error = |e: toml::de::Error| {
+            let at = e.span().map(|s| s.start.min(text.len()));
+            let line = at.map(|a| text[..a].matches('\n').count() + 1);
+            parse_or_unknown(name, line, one_line(e.message()), at.and_then(|a| key_at(text, a)))
         };
         if !overrides.is_empty() {
             let table: toml::Table = toml::from_str(text).map_err(parse_error)?;
@@ -49,17 +49,17 @@ impl Scenario {
         for (key, value) in overrides {
             apply_override(&mut table, key, value)?;
         }
-        let error = |message: String| ScenarioError::Parse { file: name.to_string(), line: None, message };
         // Through text again where it can be written, so that an error can name its key.
         let mut scenario = match toml::to_string(&table) {
             Ok(text) => toml::from_str::<Scenario>(&text).map_err(|e| {
                 let message = one_line(e.message());
                 match e.span().and_then(|s| key_at(&text, s.start)) {
-                    Some(key) => error(format!("`{key}`: {message}")),
-                    None => error(message),
+                    Some(key) => parse_or_unknown(name, None, format!("`{key}`: {message}"), Some(key)),
+                    None => parse_or_unknown(name, None, message, None),
                 }
             })?,
-            Err(_) => Scenario::deserialize(toml::Value::Table(table)).map_err(|e| error(one_line(e.message())))?,
+            Err(_) => Scenario::deserialize(toml::Value::Table(table))
+                .map_err(|e| parse_or_unknown(name, None, one_line(e.message()), None))?,
         };
         scenario.base_dir = base_dir.to_path_buf();
         scenario.source = name.to_string();
@@ -104,6 +104,10 @@ fn key_at(text: &str, at: usize) -> Option<String> {
     let before = text.get(..at)?;
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
     let line = text[line_start..].lines().next()?;
+    // A table header names itself.
+    if let Some(header) = line.trim().strip_prefix('[') {
+        return header.trim_start_matches('[').split(']').next().map(|h| h.trim().to_string());
+    }
     let key = line.split_once('=').map(|(k, _)| k.trim()).filter(|k| !k.is_empty() && !k.starts_with('['));
     let table = before[..line_start].lines().rev().find_map(|l| {
         let l = l.trim();
@@ -114,6 +118,26 @@ fn key_at(text: &str, at: usize) -> Option<String> {
         (None, Some(k)) => Some(k.to_string()),
         (Some(t), None) => Some(t),
         (None, None) => None,
+    }
+}
+
+/// The error of a scenario the format refuses: [`ScenarioError::UnknownKey`] when serde says
+/// a field is unknown (its one way of saying so is the message, "unknown field `x`, expected
+/// …", read here and nowhere else), with the dotted key from the table `near` names (the key
+/// or table at the error's place), else [`ScenarioError::Parse`].
+fn parse_or_unknown(file: &str, line: Option<usize>, message: String, near: Option<String>) -> ScenarioError {
+    let field = message.split("unknown field `").nth(1).and_then(|s| s.split('`').next()).map(str::to_string);
+    let file = file.to_string();
+    match field {
+        Some(field) => {
+            let key = match near {
+                Some(near) if near == field || near.ends_with(&format!(".{field}")) => near,
+                Some(table) => format!("{table}.{field}"),
+                None => field,
+            };
+            ScenarioError::UnknownKey { file, line, key, message }
+        }
+        None => ScenarioError::Parse { file, line, message },
     }
 }
 
@@ -128,6 +152,24 @@ mod tests {
     fn parse(text: &str, overrides: &[(&str, &str)]) -> Result<Scenario, ScenarioError> {
         let o: Vec<_> = overrides.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
         Scenario::from_toml(text, "s.toml", Path::new("."), &o)
+    }
+
+    #[test]
+    fn unknown_keys_are_their_own_error_with_the_dotted_key() {
+        let unknown = |text: &str, overrides: &[(&str, &str)]| match parse(text, overrides) {
+            Err(ScenarioError::UnknownKey { key, line, .. }) => (key, line),
+            other => panic!("{text:?} {overrides:?}: {other:?}"),
+        };
+        let map = "[world]\nmap = \"a.png\"\n";
+        assert_eq!(unknown(&format!("{map}[physics]\nfriction = 1.0"), &[]), ("physics.friction".into(), Some(4)));
+        assert_eq!(unknown(&format!("{map}[physic]\ncontacts = \"none\""), &[]), ("physic".into(), Some(3)));
+        assert_eq!(unknown(&format!("{map}[links.vehicle]\nxii = 1.0"), &[]), ("links.vehicle.xii".into(), Some(4)));
+        let bump = format!("{map}[links.leader]\nbump = {{ a = 9.0, c = 11.0 }}");
+        assert_eq!(unknown(&bump, &[]).0, "links.leader.bump.c");
+        assert_eq!(unknown(map, &[("links.vehicle.xii", "1.0")]).0, "links.vehicle.xii");
+        assert_eq!(unknown(map, &[("physic.contacts", "\"none\"")]).0, "physic");
+        // A known key with a wrong value is not unknown.
+        assert!(matches!(parse(&format!("{map}[sim]\ndt = \"x\""), &[]), Err(ScenarioError::Parse { .. })));
     }
 
     #[test]
