@@ -3,18 +3,21 @@
 use std::time::Instant;
 
 use rand::RngExt;
+use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use super::kernel::SquaredBounds;
 use super::pairs::{PairInputs, PairSum, interaction_force, interaction_force_fast};
-use super::{Simulation, contact};
+use super::{Simulation, StepParams, contact};
 use crate::control::ControlMode;
 use crate::metrics::CONTACT_HYSTERESIS;
 use crate::navigation::NavigationFunction;
 use crate::potential::LinkParams;
-use crate::scenario::{ContactModel, NeighbourSearch, RobotKind, TrackingMode};
-use crate::tracking::{self, Probe};
-use crate::vehicle::{self, DiffState};
+use crate::scenario::{ContactModel, NeighbourSearch, RobotKind, TrackingConfig, TrackingMode};
+use crate::tracking::{self, Cap, Probe, TrackLog};
+use crate::vehicle::{self, Body, DiffState};
+use crate::world::OccupancyGrid;
+use crate::world::distance::DistanceField;
 
 /// A bound on every speed (m/s) and control force (N) even with saturation off: far beyond
 /// any physical robot, it only keeps an unstable run (κ·dt ≥ 2 without limits) finite.
@@ -143,12 +146,24 @@ impl Simulation {
                 kernel: self.scenario.sim.kernel,
                 bounds: SquaredBounds::new(&topology.levels[0].vehicle),
             };
-            let (repulsion, bodies, heading) = (&self.repulsion, &self.bodies, &self.state.heading);
-            let (grid, field, log) = (&self.world.grid, &*self.field, &self.track_log);
-            let head = [xs[0], ys[0]];
-            let nav = self.navigation.as_deref();
-            let (cx, cy, radius) = (&self.state.x, &self.state.y, &self.radius);
-            let (control, actions) = (self.scenario.control.mode, &self.actions);
+            let law = FollowerLaw {
+                inputs,
+                track,
+                params: p,
+                repulsion: &self.repulsion,
+                bodies: &self.bodies,
+                heading: &self.state.heading,
+                hv,
+                grid: &self.world.grid,
+                field: &self.field,
+                log: &self.track_log,
+                nav: self.navigation.as_deref(),
+                centres: [&self.state.x, &self.state.y],
+                radius: &self.radius,
+                first,
+                control: self.scenario.control.mode,
+                actions: &self.actions,
+            };
             self.force[1..]
                 .par_iter_mut()
                 .zip(self.nearest[1..].par_iter_mut())
@@ -159,56 +174,9 @@ impl Simulation {
                 .enumerate()
                 .with_min_len(MIN_TASK)
                 .for_each(|(k, (((((f, near), other), rng), cap), dropped))| {
-                    let i = k + 1;
-                    // A member of a lower formation follows its formation's leader (2.5); the
-                    // track log is the top leader's, so only its own members track it.
-                    let parent = topology.parent[i];
-                    let leader_link = topology.links_of(i).leader;
-                    let (sum, target) = if track.mode == TrackingMode::Off {
-                        let target = [xs[parent], ys[parent]];
-                        (interaction_force_fast(&inputs, i, target, &leader_link), target)
-                    } else {
-                        let probe =
-                            Probe { q: [xs[i], ys[i]], f_rep: repulsion[i], radius: bodies[i].radius, grid, field };
-                        let attraction = if parent == 0 {
-                            tracking::attraction_point(&track, log, head, &probe, cap)
-                        } else {
-                            tracking::Attraction { point: [xs[parent], ys[parent]], rearranged: false }
-                        };
-                        let target = attraction.point;
-                        let tracking_link = LinkParams { d0: 0.0, xi: leader_link.xi * track.gain, ..leader_link };
-                        let link = if attraction.rearranged { &tracking_link } else { &leader_link };
-                        let mut sum = interaction_force(&inputs, i, target, link, |j| {
-                            tracking::link_state(&track, &probe, [xs[j], ys[j]], bodies[j].radius)
-                        });
-                        let push = tracking::teammate_repulsion(&track, p.repulsion, cx, cy, radius, first, i);
-                        sum.force = [sum.force[0] + push[0], sum.force[1] + push[1]];
-                        (sum, target)
-                    };
-                    let PairSum { force: mut fi, nearest: nn, nearest_other_group, dropped: lost } = sum;
-                    if let Some(nf) = nav {
-                        let g = navigation_pull(nf, &leader_link, [xs[i], ys[i]], target);
-                        fi = [fi[0] + g[0], fi[1] + g[1]];
-                    }
-                    *dropped = lost;
-                    *other = nearest_other_group;
-                    let lat = vehicle::lateral_damping(&bodies[i], heading[i], hv[i]);
-                    let mut u = [
-                        fi[0] + repulsion[i][0] - p.kappa * hv[i][0] + lat[0],
-                        fi[1] + repulsion[i][1] - p.kappa * hv[i][1] + lat[1],
-                    ];
-                    if let Some((lo, hi)) = p.random {
-                        u[0] += lo + (hi - lo) * rng.random::<f64>();
-                        u[1] += lo + (hi - lo) * rng.random::<f64>();
-                    }
-                    let a = actions[i];
-                    let u = match control {
-                        ControlMode::Apf => u,
-                        ControlMode::ApfAction => [u[0] + a[0], u[1] + a[1]],
-                        ControlMode::Action => a,
-                    };
-                    *f = saturate(u, p.f_max);
-                    *near = nn;
+                    let out = law.control(k + 1, rng, cap);
+                    (*f, *near, *other, *dropped) =
+                        (out.force, out.sum.nearest, out.sum.nearest_other_group, out.sum.dropped);
                 });
         }
         if self.leader_is_body {
@@ -366,5 +334,100 @@ impl Simulation {
                 };
                 (*x, *y) = (q[0], q[1]);
             });
+    }
+}
+
+/// What the control law of one follower reads (eq. 3.4), shared by every follower's task.
+struct FollowerLaw<'a> {
+    inputs: PairInputs<'a>,
+    track: TrackingConfig,
+    params: StepParams,
+    repulsion: &'a [[f64; 2]],
+    bodies: &'a [Body],
+    heading: &'a [f64],
+    /// HP velocities.
+    hv: &'a [[f64; 2]],
+    grid: &'a OccupancyGrid,
+    field: &'a DistanceField,
+    log: &'a TrackLog,
+    nav: Option<&'a NavigationFunction>,
+    /// Body centres (x, y), for the tracking teammates' repulsion.
+    centres: [&'a [f64]; 2],
+    radius: &'a [f64],
+    /// The first body (0 with a robot leader, 1 with a virtual one).
+    first: usize,
+    control: ControlMode,
+    actions: &'a [[f64; 2]],
+}
+
+/// One follower's control force, and what its pair sums measured.
+struct Control {
+    /// The control force, saturated at `f_max`.
+    force: [f64; 2],
+    /// The pair sums: their nearest distances and dropped links (the force is in `force`).
+    sum: PairSum,
+}
+
+impl FollowerLaw<'_> {
+    /// Follower i's control (eq. 3.4): the interaction forces and the leader link, toward
+    /// its formation's leader (2.5) or, while tracking, the track log's attraction point
+    /// (Algorithms 1 and 4), or the navigation function's pull; then repulsion, damping
+    /// `−κ q̇`, lateral damping, random forces (`rng`), the action under `[control] mode`,
+    /// and saturation. `cap` is its current attraction point.
+    fn control(&self, i: usize, rng: &mut Pcg64, cap: &mut Cap) -> Control {
+        let Self { inputs, track, params: p, repulsion, bodies, heading, hv, .. } = self;
+        let (xs, ys, topology) = (inputs.xs, inputs.ys, inputs.topology);
+        // A member of a lower formation follows its formation's leader (2.5); the track log
+        // is the top leader's, so only its own members track it.
+        let parent = topology.parent[i];
+        let leader_link = topology.links_of(i).leader;
+        let (sum, target) = if track.mode == TrackingMode::Off {
+            let target = [xs[parent], ys[parent]];
+            (interaction_force_fast(inputs, i, target, &leader_link), target)
+        } else {
+            let probe = Probe {
+                q: [xs[i], ys[i]],
+                f_rep: repulsion[i],
+                radius: bodies[i].radius,
+                grid: self.grid,
+                field: self.field,
+            };
+            let attraction = if parent == 0 {
+                tracking::attraction_point(track, self.log, [xs[0], ys[0]], &probe, cap)
+            } else {
+                tracking::Attraction { point: [xs[parent], ys[parent]], rearranged: false }
+            };
+            let target = attraction.point;
+            let tracking_link = LinkParams { d0: 0.0, xi: leader_link.xi * track.gain, ..leader_link };
+            let link = if attraction.rearranged { &tracking_link } else { &leader_link };
+            let mut sum = interaction_force(inputs, i, target, link, |j| {
+                tracking::link_state(track, &probe, [xs[j], ys[j]], bodies[j].radius)
+            });
+            let [cx, cy] = self.centres;
+            let push = tracking::teammate_repulsion(track, p.repulsion, cx, cy, self.radius, self.first, i);
+            sum.force = [sum.force[0] + push[0], sum.force[1] + push[1]];
+            (sum, target)
+        };
+        let mut fi = sum.force;
+        if let Some(nf) = self.nav {
+            let g = navigation_pull(nf, &leader_link, [xs[i], ys[i]], target);
+            fi = [fi[0] + g[0], fi[1] + g[1]];
+        }
+        let lat = vehicle::lateral_damping(&bodies[i], heading[i], hv[i]);
+        let mut u = [
+            fi[0] + repulsion[i][0] - p.kappa * hv[i][0] + lat[0],
+            fi[1] + repulsion[i][1] - p.kappa * hv[i][1] + lat[1],
+        ];
+        if let Some((lo, hi)) = p.random {
+            u[0] += lo + (hi - lo) * rng.random::<f64>();
+            u[1] += lo + (hi - lo) * rng.random::<f64>();
+        }
+        let a = self.actions[i];
+        let u = match self.control {
+            ControlMode::Apf => u,
+            ControlMode::ApfAction => [u[0] + a[0], u[1] + a[1]],
+            ControlMode::Action => a,
+        };
+        Control { force: saturate(u, p.f_max), sum }
     }
 }
