@@ -49,6 +49,20 @@ fn settles_at_d0(potential: &str) {
     assert!((dist(p[0], p[1]) - 4.0).abs() < 1e-3, "{potential}: pair distance {}", dist(p[0], p[1]));
 }
 
+/// A scenario changed after it was loaded (its fields are public) is validated again when a
+/// simulation is built from it.
+#[test]
+fn a_scenario_changed_after_loading_is_validated_again() {
+    let map = open_map();
+    let team = "[team]\nleader = [30.0, 30.0]\nfollowers = [[33.0, 32.0]]";
+    let mut s = Scenario::from_toml(&scenario_text(&map, team), "s.toml", Path::new("/"), &[]).unwrap();
+    assert!(Simulation::new(&s).is_ok());
+    s.robots.radius = -1.0;
+    let Err(err) = Simulation::new(&s) else { panic!("a negative radius was accepted") };
+    let err = err.to_string();
+    assert!(err.contains("robots.radius"), "{err}");
+}
+
 #[test]
 fn quadratic_settles_at_d0() {
     settles_at_d0("quadratic");

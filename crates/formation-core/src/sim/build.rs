@@ -34,8 +34,11 @@ impl Simulation {
         Self::with_world(scenario, Arc::new(load_world(scenario)?))
     }
 
-    /// Builds the simulation on an already loaded world (sweeps share one).
+    /// Builds the simulation on an already loaded world (sweeps share one). The scenario is
+    /// validated again: its fields are public, and a caller may have changed one since it
+    /// was loaded.
     pub fn with_world(scenario: &Scenario, world: Arc<World>) -> Result<Self, Error> {
+        scenario.validate()?;
         let map_path = scenario.base_dir.join(scenario.world.map.as_deref().unwrap_or(Path::new("(sphere world)")));
         let fail = |key: &str, message: String| -> Error {
             ScenarioError::Invalid { file: scenario.source.clone(), key: key.into(), message }.into()
