@@ -101,7 +101,8 @@ fn main() {
         let (map, text) = lattice::scenario(n, d1, sonar);
         let s = Scenario::from_toml(&text, "scaling.toml", std::path::Path::new("/"), &set)
             .unwrap_or_else(|e| refuse(&e.to_string()));
-        let mut sim = Simulation::new(&s).expect("valid team");
+        // `--set` can make the team impossible (a radius that puts robots in the pillars).
+        let mut sim = Simulation::new(&s).unwrap_or_else(|e| refuse(&e.to_string()));
         let build = t0.elapsed().as_secs_f64();
         for _ in 0..5 {
             sim.step();

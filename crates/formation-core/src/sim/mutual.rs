@@ -20,7 +20,7 @@ use rayon::prelude::*;
 
 use super::kernel::{FLOOR, ForProfile, Kernel, Lanes, Profile, SquaredBounds, with_profile};
 use super::neighbours::NeighbourGrid;
-use super::simd::{ForVector, Vector, with_vector};
+use super::simd::{ForVector, MAX_LANES, Vector, with_vector};
 use crate::potential::LinkParams;
 use crate::scenario::PairKernel;
 
@@ -300,27 +300,17 @@ fn partner_run<P: Profile, V: Vector, const BUMP: bool>(
     let (xs, ys) = (&xs[run.clone()], &ys[run]);
     let batched = xs.len() / (w * BATCH) * (w * BATCH);
     let full = xs.len() / w * w;
-    // `chunks_exact` so that the loads and stores carry no bounds checks.
-    let mut start = 0;
-    for (step, end, many) in [(w * BATCH, batched, true), (w, full, false)] {
-        let cols = [&xs[start..end], &ys[start..end]];
-        let react = [&mut fx[start..end], &mut fy[start..end], &mut near2[start..end]];
-        let [rx, ry, rn] = react.map(|v| v.chunks_exact_mut(step));
-        let positions = cols[0].chunks_exact(step).zip(cols[1].chunks_exact(step));
-        for ((x, y), ((rx, ry), rn)) in positions.zip(rx.zip(ry).zip(rn)) {
-            if many {
-                pairs::<P, V, BUMP, BATCH>(kernel, acc, [x, y], [rx, ry, rn], [V::none(); BATCH]);
-            } else {
-                pairs::<P, V, BUMP, 1>(kernel, acc, [x, y], [rx, ry, rn], [V::none()]);
-            }
-        }
-        start = end;
-    }
+    let cut = |r: Range<usize>| [&xs[r.clone()], &ys[r]];
+    let (many, one) = (0..batched, batched..full);
+    let react = [&mut fx[many.clone()], &mut fy[many.clone()], &mut near2[many.clone()]];
+    vectors::<P, V, BUMP, BATCH>(kernel, acc, cut(many), react);
+    let react = [&mut fx[one.clone()], &mut fy[one.clone()], &mut near2[one.clone()]];
+    vectors::<P, V, BUMP, 1>(kernel, acc, cut(one), react);
     let rest = xs.len() - full;
     if rest > 0 {
         let (x0, y0) = (kernel.x0.least(), kernel.y0.least());
-        let (mut x, mut y) = ([x0; 8], [y0; 8]);
-        let (mut rx, mut ry, mut rn) = ([0.0; 8], [0.0; 8], [f64::INFINITY; 8]);
+        let (mut x, mut y) = ([x0; MAX_LANES], [y0; MAX_LANES]);
+        let (mut rx, mut ry, mut rn) = ([0.0; MAX_LANES], [0.0; MAX_LANES], [f64::INFINITY; MAX_LANES]);
         for (pad, v) in [(&mut x, &xs[full..]), (&mut y, &ys[full..]), (&mut rx, &fx[full..]), (&mut ry, &fy[full..])] {
             pad[..rest].copy_from_slice(v);
         }
@@ -330,6 +320,24 @@ fn partner_run<P: Profile, V: Vector, const BUMP: bool>(
         for (v, pad) in [(&mut fx[full..], &rx), (&mut fy[full..], &ry), (&mut near2[full..], &rn)] {
             v.copy_from_slice(&pad[..rest]);
         }
+    }
+}
+
+/// Row k against the partners at `x`, `y` (a multiple of `B` vectors), `B` vectors at a time;
+/// their sums `react`.
+#[inline(always)]
+fn vectors<P: Profile, V: Vector, const BUMP: bool, const B: usize>(
+    kernel: &Kernel<P, V>,
+    acc: &mut Lanes<V>,
+    [x, y]: [&[f64]; 2],
+    react: [&mut [f64]; 3],
+) {
+    let step = B * V::LANES;
+    // `chunks_exact` so that the loads and stores carry no bounds checks.
+    let [rx, ry, rn] = react.map(|v| v.chunks_exact_mut(step));
+    let positions = x.chunks_exact(step).zip(y.chunks_exact(step));
+    for ((x, y), ((rx, ry), rn)) in positions.zip(rx.zip(ry).zip(rn)) {
+        pairs::<P, V, BUMP, B>(kernel, acc, [x, y], [rx, ry, rn], [V::none(); B]);
     }
 }
 

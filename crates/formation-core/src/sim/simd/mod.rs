@@ -107,7 +107,7 @@ pub(super) trait Vector:
 }
 
 /// The most lanes of any vector type.
-const MAX_LANES: usize = 8;
+pub(super) const MAX_LANES: usize = 8;
 
 /// `Add`, `Sub`, `Mul` and `AddAssign` for a vector type that wraps one register, from its
 /// intrinsics. `unsafe` inside: the type exists only where the CPU has them.
