@@ -21,9 +21,11 @@ writes an 8-bit RGB PNG, e.g. a bitmap world, with the standard library only.
 """
 
 from formation._formation import (
+    GROUP_COLOURS,
     METRIC_NAMES,
     METRIC_OPTIONAL,
     PAIR_KERNELS,
+    PALETTE,
     FormationError,
     ScenarioError,
     Simulation,
@@ -36,9 +38,11 @@ from formation import plot
 from formation.sweep import sweep
 
 __all__ = [
+    "GROUP_COLOURS",
     "METRIC_NAMES",
     "METRIC_OPTIONAL",
     "PAIR_KERNELS",
+    "PALETTE",
     "FormationError",
     "ScenarioError",
     "Simulation",

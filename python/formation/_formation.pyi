@@ -8,7 +8,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["FormationError", "ScenarioError", "UnknownKeyError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "PAIR_KERNELS", "__version__"]
+__all__ = ["FormationError", "ScenarioError", "UnknownKeyError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "PAIR_KERNELS", "PALETTE", "GROUP_COLOURS", "__version__"]
 
 __version__: str
 #: The metric names in their fixed order (the core's ``Metrics::NAMES``, the CLI's columns).
@@ -18,6 +18,10 @@ METRIC_OPTIONAL: tuple[str, ...]
 #: The ``sim.kernel`` values this CPU runs besides ``"auto"``, the widest first: ``"auto"`` is
 #: the first, and ``"portable"``, the same bits on every machine, the last.
 PAIR_KERNELS: tuple[str, ...]
+#: The figures' colours, "#rrggbb", by name ("free", "obstacle", "leader", "link", ...).
+PALETTE: dict[str, str]
+#: (fill, edge) "#rrggbb" colours of follower colour group k, at index k % len.
+GROUP_COLOURS: tuple[tuple[str, str], ...]
 
 class FormationError(Exception):
     """Base class of the errors raised by formation.
@@ -71,6 +75,7 @@ class Simulation:
     def observation_names(self) -> list[str]: ...
     def scenario_toml(self) -> str: ...
     def occupancy(self) -> npt.NDArray[np.bool_]: ...
+    def scene(self) -> dict[str, Any]: ...
     @property
     def extent(self) -> tuple[float, float, float, float]: ...
     @property

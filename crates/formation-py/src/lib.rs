@@ -24,5 +24,14 @@ fn _formation(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let kernels = formation_core::scenario::PairKernel::available();
     let names = kernels.into_iter().map(formation_core::scenario::PairKernel::name);
     m.add("PAIR_KERNELS", pyo3::types::PyTuple::new(m.py(), names)?)?;
+    // The figures' colours, for formation.plot: one definition, in the core.
+    use formation_core::render::palette;
+    let named = pyo3::types::PyDict::new(m.py());
+    for (name, colour) in palette::NAMED {
+        named.set_item(name, palette::hex(colour))?;
+    }
+    m.add("PALETTE", named)?;
+    let groups = palette::GROUPS.iter().map(|&(fill, edge)| (palette::hex(fill), palette::hex(edge)));
+    m.add("GROUP_COLOURS", pyo3::types::PyTuple::new(m.py(), groups)?)?;
     Ok(())
 }

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use formation_core::{MetricValue, Scenario};
-use numpy::ndarray::Array2;
+use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -277,6 +277,58 @@ impl PySimulation {
     fn observation_names(&self) -> Vec<String> {
         let sc = self.inner.scenario();
         formation_core::control::observation_names(self.inner.n_bearings(), sc.observation.neighbours)
+    }
+
+    /// What a figure of this instant shows, as the CLI's figures draw it: a dict with
+    /// `time`; `leader` (`center`, `radius`, `heading`, `body`, `differential`, `hp`);
+    /// the followers' `centers` (F, 2), `radii`, `headings`, `differential` (bool), `hp`
+    /// (F, 2, the holonomic points) and `groups` (int64 colour groups, index into
+    /// `GROUP_COLOURS`); `links`, a dict of (M, 2, 2) segments by kind (`vehicle`, `leader`,
+    /// `tracking`, `broken`); `sonar` (K, 2, 2) rays from a robot's rim to its echo;
+    /// `leader_path` (P, 2), the leader then its waypoints ahead; `goal`, `(x, y, r)` or None.
+    fn scene<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        use formation_core::render::{LinkKind, Scene};
+        let scene = Scene::from_simulation(&self.inner);
+        let f = &scene.followers;
+        let d = PyDict::new(py);
+        d.set_item("time", scene.time)?;
+        let l = &scene.leader;
+        let leader = PyDict::new(py);
+        leader.set_item("center", (l.center[0], l.center[1]))?;
+        leader.set_item("radius", l.radius)?;
+        leader.set_item("heading", l.heading)?;
+        leader.set_item("body", scene.leader_is_body)?;
+        leader.set_item("differential", l.differential)?;
+        leader.set_item("hp", (l.hp[0], l.hp[1]))?;
+        d.set_item("leader", leader)?;
+        d.set_item("centers", pairs_matrix(py, f.iter().map(|x| x.center).collect())?)?;
+        d.set_item("radii", PyArray1::from_vec(py, f.iter().map(|x| x.radius).collect()))?;
+        d.set_item("headings", PyArray1::from_vec(py, f.iter().map(|x| x.heading).collect()))?;
+        d.set_item("differential", PyArray1::from_vec(py, f.iter().map(|x| x.differential).collect()))?;
+        d.set_item("hp", pairs_matrix(py, f.iter().map(|x| x.hp).collect())?)?;
+        d.set_item("groups", PyArray1::from_vec(py, f.iter().map(|x| i64::from(x.group)).collect()))?;
+        let segments = |segs: Vec<[[f64; 2]; 2]>| {
+            let n = segs.len();
+            let flat: Vec<f64> = segs.into_iter().flatten().flatten().collect();
+            Array3::from_shape_vec((n, 2, 2), flat)
+                .map(|a| a.into_pyarray(py))
+                .map_err(|e| PyRuntimeError::new_err(format!("internal error: array shape: {e}")))
+        };
+        let links = PyDict::new(py);
+        for (name, kind) in [
+            ("vehicle", LinkKind::Vehicle),
+            ("leader", LinkKind::Leader),
+            ("tracking", LinkKind::Tracking),
+            ("broken", LinkKind::Broken),
+        ] {
+            let segs = scene.links.iter().filter(|k| k.kind == kind).map(|k| [k.a, k.b]).collect();
+            links.set_item(name, segments(segs)?)?;
+        }
+        d.set_item("links", links)?;
+        d.set_item("sonar", segments(scene.sonar)?)?;
+        d.set_item("leader_path", pairs_matrix(py, scene.leader_path)?)?;
+        d.set_item("goal", scene.goal.map(|(c, r)| (c[0], c[1], r)))?;
+        Ok(d)
     }
 
     /// The effective scenario as TOML text, every default filled in.

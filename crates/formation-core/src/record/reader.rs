@@ -131,12 +131,58 @@ impl Recording {
         if out.frames.is_empty() {
             return Err(r.format("no /robots messages: not a formation recording".into()));
         }
+        if let Some(team) = out.metadata.get("team") {
+            let team: Team = serde_json::from_str(team).map_err(|e| r.format(format!("metadata `team`: {e}")))?;
+            for scene in &mut out.frames {
+                team.apply(scene).map_err(|m| r.format(format!("metadata `team`: {m}")))?;
+            }
+        }
         Ok(out)
     }
 
     /// The scenario the run used (TOML, every default filled in), if the file names it.
     pub fn scenario_toml(&self) -> Option<&str> {
         self.metadata.get("scenario").map(String::as_str)
+    }
+}
+
+/// What the robots are, once a recording (metadata `team`): `kinds` has `h` (holonomic) or
+/// `d` (differential) and `hp_offsets` the holonomic point's offset `l` (m, 2.23) for each
+/// body, leader robot first; `groups` each follower's colour group.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub(super) struct Team {
+    pub kinds: String,
+    pub hp_offsets: Vec<f64>,
+    pub groups: Vec<u32>,
+}
+
+impl Team {
+    pub fn of(sim: &crate::Simulation) -> Self {
+        use crate::scenario::RobotKind;
+        let kinds = sim.kinds().iter().map(|k| if *k == RobotKind::Differential { 'd' } else { 'h' }).collect();
+        Self { kinds, hp_offsets: sim.hp_offsets(), groups: crate::render::colour_groups(sim.topology()) }
+    }
+
+    /// Sets the scene's kinds, holonomic points and groups.
+    fn apply(&self, scene: &mut Scene) -> Result<(), String> {
+        let leader = scene.leader_is_body.then_some(&mut scene.leader);
+        let bodies: Vec<&mut Disc> = leader.into_iter().chain(scene.followers.iter_mut()).collect();
+        let n = bodies.len();
+        if self.kinds.chars().count() != n || self.hp_offsets.len() != n {
+            return Err(format!(
+                "{} kinds and {} offsets for {n} robots",
+                self.kinds.chars().count(),
+                self.hp_offsets.len()
+            ));
+        }
+        for ((d, kind), &l) in bodies.into_iter().zip(self.kinds.chars()).zip(&self.hp_offsets) {
+            d.differential = kind == 'd';
+            d.hp = crate::vehicle::hp_position(d.center, d.heading, l);
+        }
+        for (f, &g) in scene.followers.iter_mut().zip(&self.groups) {
+            f.group = g;
+        }
+        Ok(())
     }
 }
 
@@ -158,14 +204,12 @@ fn robots_of(update: &SceneUpdate, t: u64) -> Result<Scene, String> {
     for e in &update.entities {
         let body = e.cylinders.first().map(|c| {
             let yaw = 2.0 * c.pose.orientation.z.atan2(c.pose.orientation.w);
-            Disc { center: [c.pose.position.x, c.pose.position.y], radius: 0.5 * c.size.x, heading: yaw }
+            Disc::body([c.pose.position.x, c.pose.position.y], 0.5 * c.size.x, yaw)
         });
         if e.id == "leader" {
             leader = match (body, e.spheres.first()) {
                 (Some(d), _) => Some((d, true)),
-                (None, Some(s)) => {
-                    Some((Disc { center: [s.pose.position.x, s.pose.position.y], radius: 0.0, heading: 0.0 }, false))
-                }
+                (None, Some(s)) => Some((Disc::body([s.pose.position.x, s.pose.position.y], 0.0, 0.0), false)),
                 (None, None) => return Err("the leader entity has no cylinder or sphere".into()),
             };
         } else if let Some(n) = e.id.strip_prefix("follower/") {

@@ -166,3 +166,29 @@ fn unwritable_targets_and_foreign_files_are_errors() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn kinds_holonomic_points_and_groups_come_back_from_the_metadata() {
+    // Test 6's four groups, two followers differential.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis");
+    let text = std::fs::read_to_string(dir.join("test06.toml")).unwrap()
+        + "\n[[robots.overrides]]\nrobot = 3\nkind = \"differential\"\n\n[[robots.overrides]]\nrobot = 20\nkind = \"differential\"\n";
+    let s = crate::Scenario::from_toml(&text, "test06.toml", &dir, &[]).unwrap();
+    let mut sim = Simulation::new(&s).unwrap();
+    let path = scratch("team").join("run.mcap");
+    let mut rec = Recorder::create(&path, &sim).unwrap();
+    for _ in 0..30 {
+        sim.step();
+    }
+    rec.record(&sim).unwrap();
+    rec.finish().unwrap();
+    let back = Recording::read(&path).unwrap();
+    let (got, want) = (&back.frames[0], crate::render::Scene::from_simulation(&sim));
+    let groups: std::collections::BTreeSet<u32> = want.followers.iter().map(|f| f.group).collect();
+    assert_eq!(groups.len(), 4, "Test 6 has four colour groups");
+    assert_eq!(want.followers.iter().filter(|f| f.differential).count(), 2);
+    for (g, w) in got.followers.iter().zip(&want.followers) {
+        assert_eq!((g.differential, g.group), (w.differential, w.group));
+        assert!((g.hp[0] - w.hp[0]).abs() < 1e-9 && (g.hp[1] - w.hp[1]).abs() < 1e-9, "{:?} {:?}", g.hp, w.hp);
+    }
+}

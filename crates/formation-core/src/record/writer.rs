@@ -160,6 +160,8 @@ impl Recorder {
         meta.insert("n_followers".to_string(), sim.n_followers().to_string());
         meta.insert("leader".to_string(), if sim.leader_is_body() { "robot" } else { "virtual" }.to_string());
         meta.insert("frame".to_string(), FRAME.to_string());
+        let team = super::reader::Team::of(sim);
+        meta.insert("team".to_string(), serde_json::to_string(&team).unwrap_or_default());
         let schemas = [
             ("foxglove.Grid", schema::grid()),
             ("foxglove.SceneUpdate", schema::scene_update()),

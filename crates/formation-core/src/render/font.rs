@@ -1,90 +1,139 @@
-//! A tiny built-in 5 × 7 bitmap font: digits, lower-case letters and a few signs, enough for
-//! legends, times and scale bars. Upper-case letters are drawn as lower case; characters
-//! without a glyph are blank.
+//! The figures' typeface: a subset of DejaVu Sans bundled with the crate
+//! (`assets/DejaVuSans-subset.ttf`, Latin, Greek, arrows and mathematical operators; licence
+//! in `assets/LICENSE-DejaVu.txt`). Layout measures text with its advances; the raster
+//! backend fills its glyph outlines; the SVG names the family and lets the viewer draw it.
 
-/// Glyph width in font pixels.
-pub const WIDTH: u32 = 5;
-/// Glyph height in font pixels.
-pub const HEIGHT: u32 = 7;
-/// Advance from one glyph to the next, in font pixels.
-pub const ADVANCE: u32 = WIDTH + 1;
+use std::sync::OnceLock;
 
-/// The rows of `c`'s glyph, top first; bit 4 of each row is its leftmost pixel.
-pub fn glyph(c: char) -> [u8; 7] {
-    match c.to_ascii_lowercase() {
-        '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
-        '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
-        '2' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F],
-        '3' => [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E],
-        '4' => [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02],
-        '5' => [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E],
-        '6' => [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E],
-        '7' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
-        '8' => [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E],
-        '9' => [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C],
-        '.' => [0x00, 0x00, 0x00, 0x00, 0x00, 0x0C, 0x0C],
-        ',' => [0x00, 0x00, 0x00, 0x00, 0x0C, 0x04, 0x08],
-        '=' => [0x00, 0x00, 0x1F, 0x00, 0x1F, 0x00, 0x00],
-        '-' => [0x00, 0x00, 0x00, 0x1F, 0x00, 0x00, 0x00],
-        '+' => [0x00, 0x04, 0x04, 0x1F, 0x04, 0x04, 0x00],
-        ':' => [0x00, 0x0C, 0x0C, 0x00, 0x0C, 0x0C, 0x00],
-        '/' => [0x01, 0x02, 0x02, 0x04, 0x08, 0x08, 0x10],
-        '(' => [0x02, 0x04, 0x08, 0x08, 0x08, 0x04, 0x02],
-        ')' => [0x08, 0x04, 0x02, 0x02, 0x02, 0x04, 0x08],
-        'a' => [0x00, 0x00, 0x0E, 0x01, 0x0F, 0x11, 0x0F],
-        'b' => [0x10, 0x10, 0x16, 0x19, 0x11, 0x11, 0x1E],
-        'c' => [0x00, 0x00, 0x0E, 0x10, 0x10, 0x11, 0x0E],
-        'd' => [0x01, 0x01, 0x0D, 0x13, 0x11, 0x11, 0x0F],
-        'e' => [0x00, 0x00, 0x0E, 0x11, 0x1F, 0x10, 0x0E],
-        'f' => [0x06, 0x09, 0x08, 0x1C, 0x08, 0x08, 0x08],
-        'g' => [0x00, 0x0F, 0x11, 0x11, 0x0F, 0x01, 0x0E],
-        'h' => [0x10, 0x10, 0x16, 0x19, 0x11, 0x11, 0x11],
-        'i' => [0x04, 0x00, 0x0C, 0x04, 0x04, 0x04, 0x0E],
-        'j' => [0x02, 0x00, 0x06, 0x02, 0x02, 0x12, 0x0C],
-        'k' => [0x10, 0x10, 0x12, 0x14, 0x18, 0x14, 0x12],
-        'l' => [0x0C, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
-        'm' => [0x00, 0x00, 0x1A, 0x15, 0x15, 0x11, 0x11],
-        'n' => [0x00, 0x00, 0x16, 0x19, 0x11, 0x11, 0x11],
-        'o' => [0x00, 0x00, 0x0E, 0x11, 0x11, 0x11, 0x0E],
-        'p' => [0x00, 0x1E, 0x11, 0x11, 0x1E, 0x10, 0x10],
-        'q' => [0x00, 0x0D, 0x13, 0x11, 0x0F, 0x01, 0x01],
-        'r' => [0x00, 0x00, 0x16, 0x19, 0x10, 0x10, 0x10],
-        's' => [0x00, 0x00, 0x0E, 0x10, 0x0E, 0x01, 0x1E],
-        't' => [0x08, 0x08, 0x1C, 0x08, 0x08, 0x09, 0x06],
-        'u' => [0x00, 0x00, 0x11, 0x11, 0x11, 0x13, 0x0D],
-        'v' => [0x00, 0x00, 0x11, 0x11, 0x11, 0x0A, 0x04],
-        'w' => [0x00, 0x00, 0x11, 0x11, 0x15, 0x15, 0x0A],
-        'x' => [0x00, 0x00, 0x11, 0x0A, 0x04, 0x0A, 0x11],
-        'y' => [0x00, 0x11, 0x11, 0x11, 0x0F, 0x01, 0x0E],
-        'z' => [0x00, 0x00, 0x1F, 0x02, 0x04, 0x08, 0x1F],
-        _ => [0; 7],
+use ttf_parser::{Face, GlyphId, OutlineBuilder};
+
+/// The family the SVG asks for, with a generic fallback.
+pub(crate) const FAMILY: &str = "DejaVu Sans, Verdana, sans-serif";
+
+static DATA: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
+
+/// The bundled face.
+pub(crate) struct Font {
+    face: Face<'static>,
+    /// Font units per em, as f32.
+    em: f32,
+}
+
+/// The bundled font, parsed once.
+pub(crate) fn font() -> &'static Font {
+    static FONT: OnceLock<Font> = OnceLock::new();
+    FONT.get_or_init(|| {
+        // The file is part of the crate, and `the_bundled_font_has_latin_and_greek` parses it.
+        let face = Face::parse(DATA, 0).expect("the bundled font parses");
+        Font { em: f32::from(face.units_per_em()), face }
+    })
+}
+
+impl Font {
+    fn glyph(&self, c: char) -> GlyphId {
+        self.face.glyph_index(c).unwrap_or(GlyphId(0))
+    }
+
+    fn advance(&self, g: GlyphId) -> f32 {
+        f32::from(self.face.glyph_hor_advance(g).unwrap_or(0)) / self.em
+    }
+
+    /// Width (px) of `text` at `size` px a em.
+    pub fn width(&self, text: &str, size: f32) -> f32 {
+        text.chars().map(|c| self.advance(self.glyph(c))).sum::<f32>() * size
+    }
+
+    /// Height of a capital (px) at `size`, for centring text on a line: the top of `H`.
+    pub fn cap_height(&self, size: f32) -> f32 {
+        let top = self.face.glyph_bounding_box(self.glyph('H')).map_or(self.face.ascender(), |b| b.y_max);
+        f32::from(top) / self.em * size
+    }
+
+    /// Feeds the outlines of `text` to `sink` in pixels: the baseline's left end at the
+    /// origin, y down, `size` px a em.
+    pub fn outline(&self, text: &str, size: f32, sink: &mut dyn Sink) {
+        let mut pen = 0.0;
+        for c in text.chars() {
+            let g = self.glyph(c);
+            let mut b = Scaled { sink, dx: pen, scale: size / self.em };
+            self.face.outline_glyph(g, &mut b);
+            pen += self.advance(g) * size;
+        }
     }
 }
 
-/// Width in font pixels of `text` set on one line.
-pub fn text_width(text: &str) -> u32 {
-    let n = text.chars().count() as u32;
-    if n == 0 { 0 } else { n * ADVANCE - 1 }
+/// What receives glyph outlines (pixels, y down).
+pub(crate) trait Sink {
+    fn move_to(&mut self, x: f32, y: f32);
+    fn line_to(&mut self, x: f32, y: f32);
+    fn quad_to(&mut self, x1: f32, y1: f32, x: f32, y: f32);
+    fn cubic_to(&mut self, x1: f32, y1: f32, x2: f32, y2: f32, x: f32, y: f32);
+    fn close(&mut self);
+}
+
+/// Font units to pixels: scaled, shifted by the pen, y flipped.
+struct Scaled<'a> {
+    sink: &'a mut dyn Sink,
+    dx: f32,
+    scale: f32,
+}
+
+impl Scaled<'_> {
+    fn at(&self, x: f32, y: f32) -> (f32, f32) {
+        (self.dx + x * self.scale, -y * self.scale)
+    }
+}
+
+impl OutlineBuilder for Scaled<'_> {
+    fn move_to(&mut self, x: f32, y: f32) {
+        let (x, y) = self.at(x, y);
+        self.sink.move_to(x, y);
+    }
+    fn line_to(&mut self, x: f32, y: f32) {
+        let (x, y) = self.at(x, y);
+        self.sink.line_to(x, y);
+    }
+    fn quad_to(&mut self, x1: f32, y1: f32, x: f32, y: f32) {
+        let ((x1, y1), (x, y)) = (self.at(x1, y1), self.at(x, y));
+        self.sink.quad_to(x1, y1, x, y);
+    }
+    fn curve_to(&mut self, x1: f32, y1: f32, x2: f32, y2: f32, x: f32, y: f32) {
+        let ((x1, y1), (x2, y2), (x, y)) = (self.at(x1, y1), self.at(x2, y2), self.at(x, y));
+        self.sink.cubic_to(x1, y1, x2, y2, x, y);
+    }
+    fn close(&mut self) {
+        self.sink.close();
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    struct Count(usize);
+    impl Sink for Count {
+        fn move_to(&mut self, _: f32, _: f32) {
+            self.0 += 1;
+        }
+        fn line_to(&mut self, _: f32, _: f32) {}
+        fn quad_to(&mut self, _: f32, _: f32, _: f32, _: f32) {}
+        fn cubic_to(&mut self, _: f32, _: f32, _: f32, _: f32, _: f32, _: f32) {}
+        fn close(&mut self) {}
+    }
+
     #[test]
-    fn glyphs_fit_five_columns_and_digits_differ() {
-        let chars = "0123456789.,=-+:/()abcdefghijklmnopqrstuvwxyz";
-        for c in chars.chars() {
-            assert!(glyph(c).iter().all(|&r| r < 32), "{c}");
-            assert!(glyph(c).iter().any(|&r| r != 0), "{c} is blank");
+    fn the_bundled_font_has_latin_and_greek() {
+        let f = font();
+        for c in "0123456789.-−ξκθ×m()abcxyz".chars() {
+            assert_ne!(f.glyph(c), GlyphId(0), "{c:?}");
         }
-        let digits: Vec<_> = ('0'..='9').map(glyph).collect();
-        for i in 0..10 {
-            for j in i + 1..10 {
-                assert_ne!(digits[i], digits[j], "{i} and {j} look alike");
-            }
-        }
-        assert_eq!(glyph('A'), glyph('a'));
-        assert_eq!(text_width("12 m"), 23);
+        // Widths add up and scale with the size; a space has no outline.
+        let (a, b) = (f.width("ξ", 10.0), f.width("ξξ", 10.0));
+        assert!(a > 3.0 && (b - 2.0 * a).abs() < 1e-4, "{a} {b}");
+        assert!((f.width("ξ", 20.0) - 2.0 * a).abs() < 1e-4);
+        let mut n = Count(0);
+        f.outline("o ", 12.0, &mut n);
+        assert_eq!(n.0, 2, "o has two contours");
+        assert!(f.cap_height(10.0) > 6.0 && f.cap_height(10.0) < 8.0);
     }
 }

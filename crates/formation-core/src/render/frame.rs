@@ -1,403 +1,615 @@
-//! Figure layout: the map scaled to the requested width, the run drawn over it, and a legend
-//! strip below with the time and a scale bar in metres.
+//! Figure layout: axes in metres (a frame, ticks and numeric labels on the left and bottom,
+//! axis titles), an optional title, the view (the map, or any rectangle of the world), and a
+//! legend below that names everything drawn and the time. The static parts are laid out and
+//! drawn once a [`Renderer`]; each scene adds its robots, links, tracks and rays.
 
-use image::{Rgb, RgbImage};
+use image::RgbImage;
 
-use super::canvas::Canvas;
+use super::draw::{Anchor, Drawing, Item, Pen, Px, Rgb, Shape};
 use super::error::RenderError;
-use super::font;
+use super::font::font;
 use super::palette as pal;
+use super::raster::Canvas;
 use super::scene::{LinkKind, Map, MapCell, Scene, Tracks};
 use crate::Simulation;
 
-/// What a figure shows and how large it is.
+/// Which parts of a figure are drawn (robots always are).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Frame {
-    /// Image width (px), clamped to 16..=16384; the height follows from the map's aspect
-    /// ratio (plus the legend strip). Default 800.
-    pub width: u32,
-    /// Past positions as polylines (the thesis' Figure 5.4). Default on.
-    pub tracks: bool,
-    /// Active links: vehicle–vehicle blue, vehicle–leader red. Default on.
-    pub links: bool,
-    /// Sonar rays to their echoes. Default on.
-    pub sonar: bool,
-    /// The leader's remaining waypoint path, dashed. Default on.
-    pub leader_path: bool,
-    /// The goal disc's outline, and its legend entry. Default on.
+pub struct Layers {
+    /// The occupancy grid: obstacles black, unknown cells grey.
+    pub grid: bool,
+    /// The goal disc's outline.
     pub goal: bool,
+    /// The leader's remaining waypoint path, dashed.
+    pub path: bool,
+    /// Past positions, in their robot's colour (the thesis' Figure 5.4).
+    pub tracks: bool,
+    /// Sonar rays, from the robot's boundary to the echo.
+    pub sonar: bool,
+    /// Active links by kind.
+    pub links: bool,
+    /// The legend strip: the time and what each colour is.
+    pub legend: bool,
+}
+
+impl Default for Layers {
+    fn default() -> Self {
+        Self { grid: true, goal: true, path: true, tracks: true, sonar: true, links: true, legend: true }
+    }
+}
+
+impl Layers {
+    /// The layers' names, as `--layers` takes them.
+    pub const NAMES: [&'static str; 7] = ["grid", "goal", "path", "tracks", "sonar", "links", "legend"];
+
+    /// Only the layers named (comma-separated, e.g. `tracks,links`); an unknown name is an
+    /// error that lists the known ones.
+    pub fn parse(list: &str) -> Result<Self, String> {
+        let mut l =
+            Self { grid: false, goal: false, path: false, tracks: false, sonar: false, links: false, legend: false };
+        for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let slot = match name {
+                "grid" => &mut l.grid,
+                "goal" => &mut l.goal,
+                "path" => &mut l.path,
+                "tracks" => &mut l.tracks,
+                "sonar" => &mut l.sonar,
+                "links" => &mut l.links,
+                "legend" => &mut l.legend,
+                _ => return Err(format!("unknown layer `{name}`: expected any of {}", Self::NAMES.join(", "))),
+            };
+            *slot = true;
+        }
+        Ok(l)
+    }
+}
+
+/// What a run shows, for the legend: only what appears is named.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Shows {
+    /// Colour groups among the followers (1 for a team without groups).
+    pub groups: u32,
+    /// Differential robots (drawn with a heading mark and their holonomic point).
+    pub differential: bool,
+    /// A goal disc.
+    pub goal: bool,
+    /// Links to logged points and dropped links (the track log, 3.3).
+    pub tracking: bool,
+    /// A leader path with waypoints ahead.
+    pub path: bool,
+    /// Sonar echoes.
+    pub sonar: bool,
+    /// A virtual leader (a cross) rather than a robot.
+    pub virtual_leader: bool,
+}
+
+impl Shows {
+    /// What `scene` shows, added to what is already known.
+    pub fn include(&mut self, scene: &Scene) {
+        let groups = scene.followers.iter().map(|f| f.group + 1).max().unwrap_or(1);
+        self.groups = self.groups.max(groups);
+        self.differential |= scene.followers.iter().chain([&scene.leader]).any(|d| d.differential);
+        self.goal |= scene.goal.is_some();
+        self.tracking |= scene.links.iter().any(|l| matches!(l.kind, LinkKind::Tracking | LinkKind::Broken));
+        self.path |= scene.leader_path.len() >= 2;
+        self.sonar |= !scene.sonar.is_empty();
+        self.virtual_leader |= !scene.leader_is_body;
+    }
+}
+
+/// What a figure shows and how large it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Image width (px), clamped to 16..=16384; the height follows from the view's aspect
+    /// ratio, the margins and the legend. Default 800.
+    pub width: u32,
+    /// What is drawn.
+    pub layers: Layers,
+    /// The world rectangle shown, `[x0, x1, y0, y1]` (m); `None`: the whole map.
+    pub view: Option<[f64; 4]>,
+    /// A title above the axes (any Unicode the bundled font has, Greek included).
+    pub title: Option<String>,
     /// Unknown cells grey (otherwise as free space). Default on.
     pub unknown_grey: bool,
-    /// The legend strip: items, time, scale bar. Default on.
-    pub legend: bool,
-    /// Legend entries for the track log's links: a follower's link to the logged point it
-    /// tracks, and vehicle links dropped by link breaking (drawn whenever a scene has them).
-    /// Default off.
-    pub tracking: bool,
+    /// What the legend names.
+    pub shows: Shows,
 }
 
 impl Default for Frame {
     fn default() -> Self {
-        Self {
-            width: 800,
-            tracks: true,
-            links: true,
-            sonar: true,
-            leader_path: true,
-            goal: true,
-            unknown_grey: true,
-            legend: true,
-            tracking: false,
-        }
+        Self::with_width(800)
     }
 }
 
 impl Frame {
-    /// Default options at `width` px.
+    /// Default options at `width` px: every layer, the whole map, no title.
     pub fn with_width(width: u32) -> Self {
-        Self { width, ..Self::default() }
+        Self {
+            width,
+            layers: Layers::default(),
+            view: None,
+            title: None,
+            unknown_grey: true,
+            shows: Shows { groups: 1, ..Shows::default() },
+        }
     }
 }
 
-/// Smallest and largest image width (px).
-const WIDTH_RANGE: (u32, u32) = (16, 16384);
+/// The view that frames `bounds` (`[x0, x1, y0, y1]`, m) with a margin of a tenth of its
+/// longer side, at least 1 m, cut to the map (`--fit team`): nothing lies outside it.
+pub fn fit(bounds: [f64; 4], map: &Map) -> [f64; 4] {
+    let m = (0.1 * (bounds[1] - bounds[0]).max(bounds[3] - bounds[2])).max(1.0);
+    let v = [bounds[0] - m, bounds[1] + m, bounds[2] - m, bounds[3] + m];
+    let w = map.bounds();
+    let cut = [v[0].max(w[0]), v[1].min(w[1]), v[2].max(w[2]), v[3].min(w[3])];
+    if valid_view(&cut) { cut } else { v }
+}
 
-/// Draws scenes over one map at one size; the map is rasterised once.
+/// Whether `v` is a rectangle a figure can show.
+pub fn valid_view(v: &[f64; 4]) -> bool {
+    v.iter().all(|x| x.is_finite()) && v[1] > v[0] && v[3] > v[2]
+}
+
+/// Smallest and largest image side (px).
+const SIDE: (u32, u32) = (16, 16384);
+
+/// Characters reserved in the legend for the time, `t = 9999.9 s`.
+const TIME_TEMPLATE: &str = "t = 9999.9 s";
+
+/// Where world points land and how large things are drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Geometry {
+    /// The view, `[x0, x1, y0, y1]` (m).
+    view: [f64; 4],
+    /// Pixels per metre.
+    scale: f64,
+    /// The axes' left and top edges (px).
+    left: f64,
+    top: f64,
+    /// Font size (px a em).
+    font: f32,
+    /// Line width of links and tracks (px).
+    line: f32,
+}
+
+impl Geometry {
+    fn px(&self, p: [f64; 2]) -> Px {
+        [
+            (self.left + (p[0] - self.view[0]) * self.scale) as f32,
+            (self.top + (self.view[3] - p[1]) * self.scale) as f32,
+        ]
+    }
+    fn len(&self, metres: f64) -> f32 {
+        (metres * self.scale) as f32
+    }
+}
+
+/// Draws scenes of one map at one size; the axes, the map and the legend are drawn once.
 #[derive(Debug, Clone)]
 pub struct Renderer {
     frame: Frame,
-    background: RgbImage,
-    /// Pixels per metre.
-    scale: f64,
-    origin: [f64; 2],
-    map_height: u32,
-    legend: Option<Legend>,
-}
-
-/// Where the legend strip's parts go, laid out once for the image width: the scale bar at
-/// the right of the first row, the time and the items flowing left to right over as many
-/// rows as they need.
-#[derive(Debug, Clone)]
-struct Legend {
-    /// Font pixel size (px).
-    font_scale: u32,
-    /// Row height (px).
-    row_height: u32,
-    /// The scale bar: length (m), left end and right end (px), its label and where it goes.
-    bar: Option<(f64, i64, i64, String, i64)>,
-    /// Items: row, x (px), and what goes there.
-    items: Vec<(u32, i64, Entry)>,
-}
-
-/// A legend item: a name and its swatch, or `None` for the time.
-type Entry = Option<(&'static str, Swatch)>;
-
-/// Characters reserved for the time, `t = 9999.9 s`.
-const TIME_CHARS: u32 = 12;
-
-impl Legend {
-    fn layout(frame: &Frame, scale: f64, extent_x: f64) -> (Self, u32) {
-        let fs = (frame.width / 400).max(1);
-        let width = i64::from(frame.width);
-        let ch = i64::from(font::ADVANCE * fs);
-        let (gap, swatch) = (ch * 2, ch * 2);
-        let row_height = (font::HEIGHT + 6) * fs;
-
-        let metres = nice_length(extent_x / 5.0);
-        let label = format!("{} m", trim_number(metres));
-        let bar_px = (metres * scale).round() as i64;
-        let label_w = i64::from(font::text_width(&label) * fs);
-        let label_x = width - gap / 2 - label_w;
-        let bar_x1 = label_x - ch;
-        let bar_x0 = bar_x1 - bar_px;
-        let bar = (bar_x0 > width / 3).then_some((metres, bar_x0, bar_x1, label, label_x));
-        let first_limit = bar.as_ref().map_or(width, |b| b.1 - gap);
-
-        let mut entries: Vec<Entry> = vec![
-            None,
-            Some(("leader", Swatch::Disc(pal::LEADER, pal::LEADER_EDGE))),
-            Some(("follower", Swatch::Disc(pal::FOLLOWER, pal::FOLLOWER_EDGE))),
-        ];
-        if frame.links {
-            entries.push(Some(("link", Swatch::Line(pal::LINK))));
-            entries.push(Some(("leader link", Swatch::Line(pal::LEADER_LINK))));
-            if frame.tracking {
-                entries.push(Some(("tracking link", Swatch::Line(pal::TRACKING_LINK))));
-                entries.push(Some(("broken link", Swatch::Dashed(pal::BROKEN_LINK))));
-            }
-        }
-        if frame.tracks {
-            entries.push(Some(("track", Swatch::Line(pal::FOLLOWER_TRACK))));
-            entries.push(Some(("leader track", Swatch::Line(pal::LEADER_TRACK))));
-        }
-        if frame.goal {
-            entries.push(Some(("goal", Swatch::Line(pal::GOAL))));
-        }
-        if frame.sonar {
-            entries.push(Some(("sonar", Swatch::Line(pal::SONAR))));
-        }
-        let (mut row, mut x) = (0u32, gap / 2);
-        let mut items = Vec::new();
-        for e in entries {
-            let w = match e {
-                None => i64::from(TIME_CHARS * font::ADVANCE * fs),
-                Some((name, _)) => swatch + ch + i64::from(font::text_width(name) * fs),
-            };
-            let limit = if row == 0 { first_limit } else { width };
-            if x + w > limit && x > gap / 2 {
-                row += 1;
-                x = gap / 2;
-            }
-            items.push((row, x, e));
-            x += w + gap;
-        }
-        let strip = (row + 1) * row_height + 2;
-        (Self { font_scale: fs, row_height, bar, items }, strip)
-    }
+    geometry: Geometry,
+    /// The static parts.
+    drawing: Drawing,
+    /// The static parts rasterised.
+    canvas: Option<Canvas>,
+    /// Where the time goes: its baseline's left end.
+    time_at: Px,
 }
 
 impl Renderer {
     /// Prepares figures of `map` with options `frame`.
     pub fn new(map: &Map, frame: &Frame) -> Self {
-        let width = frame.width.clamp(WIDTH_RANGE.0, WIDTH_RANGE.1);
-        let frame = Frame { width, ..*frame };
-        let extent = map.extent();
-        let ok = extent[0] > 0.0 && extent[1] > 0.0 && extent.iter().all(|e| e.is_finite());
-        let extent = if ok { extent } else { [1.0, 1.0] };
-        let scale = f64::from(width) / extent[0];
-        let map_height = ((extent[1] * scale).round() as u32).clamp(1, WIDTH_RANGE.1);
-        let (legend, strip) = if frame.legend {
-            let (l, strip) = Legend::layout(&frame, scale, extent[0]);
-            (Some(l), strip)
-        } else {
-            (None, 0)
-        };
-        let mut background = RgbImage::from_pixel(width, map_height + strip, Rgb(pal::PANEL));
-        raster_map(&mut background, map, scale, map_height, frame.unknown_grey);
-        if frame.legend {
-            Canvas::new(&mut background).fill_rect(
-                0,
-                i64::from(map_height),
-                i64::from(width),
-                i64::from(map_height) + 1,
-                pal::RULE,
-            );
+        let width = frame.width.clamp(SIDE.0, SIDE.1);
+        let frame = Frame { width, ..frame.clone() };
+        let view =
+            frame.view.filter(valid_view).or(Some(map.bounds()).filter(valid_view)).unwrap_or([0.0, 1.0, 0.0, 1.0]);
+        let f = font();
+        let fs = (width as f32 / 62.0).clamp(9.0, 64.0);
+        let tick = 0.4 * fs;
+        let ticks_x = ticks(view[0], view[1], (width as f64 / (fs as f64 * 7.0)).clamp(2.0, 10.0));
+        let label_w = |t: &[(f64, String)]| t.iter().map(|(_, s)| f.width(s, fs)).fold(0.0f32, f32::max);
+
+        // Width first: the y labels' width depends on the y ticks, which depend on the
+        // scale; one pass with the x axis' count of ticks is close enough for the margin.
+        let y_guess = ticks(view[2], view[3], 6.0);
+        let left = 1.5 * fs + label_w(&y_guess) + tick + 0.4 * fs;
+        let right = 0.6 * f.width(ticks_x.last().map_or("0", |t| t.1.as_str()), fs) + 0.5 * fs;
+        let top = if frame.title.is_some() { 2.4 * fs } else { 0.9 * fs };
+        let axes_w = (width as f32 - left - right).max(8.0);
+        let mut scale = f64::from(axes_w) / (view[1] - view[0]);
+        let max_h = f64::from(SIDE.1) * 0.75;
+        if (view[3] - view[2]) * scale > max_h {
+            scale = max_h / (view[3] - view[2]);
         }
-        Self { frame, background, scale, origin: map.origin, map_height, legend }
+        let (aw, ah) = (((view[1] - view[0]) * scale) as f32, ((view[3] - view[2]) * scale) as f32);
+        let ticks_y = ticks(view[2], view[3], (f64::from(ah) / (fs as f64 * 4.0)).clamp(2.0, 10.0));
+        let bottom = tick + 1.3 * fs + 1.6 * fs;
+        let line = (width as f32 / 600.0).max(1.0);
+        let geometry = Geometry { view, scale, left: f64::from(left), top: f64::from(top), font: fs, line };
+
+        let mut items = Vec::new();
+        let (w, h_axes) = (width as f32, top + ah + bottom);
+        if frame.layers.grid {
+            map_cells(&mut items, map, &geometry, frame.unknown_grey);
+        }
+        // The frame and the ticks.
+        let rule = Pen::solid(pal::RULE, line.max(1.0));
+        items.push(Item::stroked(Shape::Rect([left, top, aw, ah]), rule, "frame"));
+        let tick_pen = Pen::solid(pal::RULE, line.max(1.0));
+        for (x, s) in &ticks_x {
+            let px = geometry.px([*x, view[2]])[0];
+            items.push(Item::stroked(Shape::Polyline(vec![[px, top + ah], [px, top + ah + tick]]), tick_pen, "tick"));
+            items.push(Item::text([px, top + ah + tick + 1.05 * fs], s.clone(), fs, Anchor::Middle, "tick-label-x"));
+        }
+        let cap = f.cap_height(fs);
+        for (y, s) in &ticks_y {
+            let py = geometry.px([view[0], *y])[1];
+            items.push(Item::stroked(Shape::Polyline(vec![[left - tick, py], [left, py]]), tick_pen, "tick"));
+            items.push(Item::text(
+                [left - tick - 0.3 * fs, py + 0.5 * cap],
+                s.clone(),
+                fs,
+                Anchor::End,
+                "tick-label-y",
+            ));
+        }
+        let x_title = [left + 0.5 * aw, top + ah + tick + 2.5 * fs];
+        items.push(Item::text(x_title, "x (m)", fs, Anchor::Middle, "axis-label"));
+        let mut y_title = Item::text([1.1 * fs, top + 0.5 * ah], "y (m)", fs, Anchor::Middle, "axis-label");
+        if let Shape::Text { turned, .. } = &mut y_title.shape {
+            *turned = true;
+        }
+        items.push(y_title);
+        if let Some(title) = &frame.title {
+            items.push(Item::text([left + 0.5 * aw, 1.5 * fs], title.clone(), 1.2 * fs, Anchor::Middle, "title"));
+        }
+        let (legend_h, time_at) = if frame.layers.legend {
+            legend(&mut items, &frame, &geometry, h_axes, w)
+        } else {
+            (0.0, [left + aw - 0.4 * fs, top + 1.3 * fs])
+        };
+        let height = ((h_axes + legend_h).ceil() as u32).clamp(SIDE.0, SIDE.1);
+        let drawing = Drawing { width, height, axes: [left, top, aw, ah], items };
+        let canvas = Canvas::new(&drawing);
+        Self { frame, geometry, drawing, canvas, time_at }
     }
 
     /// Image size (px).
     pub fn size(&self) -> (u32, u32) {
-        self.background.dimensions()
+        (self.drawing.width, self.drawing.height)
+    }
+
+    /// The view shown, `[x0, x1, y0, y1]` (m).
+    pub fn view(&self) -> [f64; 4] {
+        self.geometry.view
     }
 
     /// Pixel position of world point `p` (m).
     pub fn to_pixel(&self, p: [f64; 2]) -> [f64; 2] {
-        [(p[0] - self.origin[0]) * self.scale, f64::from(self.map_height) - (p[1] - self.origin[1]) * self.scale]
+        self.geometry.px(p).map(f64::from)
     }
 
-    /// Line width (px) for links and tracks.
-    fn line_width(&self) -> u32 {
-        (self.frame.width / 600).max(1)
-    }
-
-    /// Draws `scene` with `tracks` over the map.
+    /// `scene` with `tracks` as a bitmap, anti-aliased.
     pub fn draw(&self, scene: &Scene, tracks: &Tracks) -> RgbImage {
-        let mut img = self.background.clone();
-        let lw = self.line_width();
+        match &self.canvas {
+            Some(c) => {
+                let mut c = c.clone();
+                c.draw(&self.scene_items(scene, tracks));
+                c.image()
+            }
+            None => RgbImage::new(self.drawing.width, self.drawing.height),
+        }
+    }
+
+    /// `scene` with `tracks` as an SVG 1.1 document.
+    pub fn svg(&self, scene: &Scene, tracks: &Tracks) -> String {
+        super::svg::write(&self.drawing, &self.scene_items(scene, tracks))
+    }
+
+    /// What changes from scene to scene, bottom first.
+    fn scene_items(&self, scene: &Scene, tracks: &Tracks) -> Vec<Item> {
+        let (g, layers) = (&self.geometry, &self.frame.layers);
+        let lw = g.line;
+        let mut out = Vec::new();
+        if layers.goal
+            && let Some((c, r)) = scene.goal
         {
-            let mut c = Canvas::new(&mut img);
-            if self.frame.goal
-                && let Some((center, r)) = scene.goal
-            {
-                let p = self.to_pixel(center);
-                let rp = r * self.scale;
-                c.annulus(p[0], p[1], rp - f64::from(lw), rp, pal::GOAL);
+            out.push(
+                Item::stroked(Shape::Circle(g.px(c), g.len(r)), Pen::solid(pal::GOAL, 1.5 * lw), "goal").clipped(),
+            );
+        }
+        if layers.path && scene.leader_path.len() >= 2 {
+            let pts = scene.leader_path.iter().map(|&p| g.px(p)).collect();
+            let pen = Pen::dashed(pal::PATH, lw, [6.0 * lw, 4.0 * lw]);
+            out.push(Item::stroked(Shape::Polyline(pts), pen, "path").clipped());
+        }
+        if layers.tracks {
+            for (k, t) in tracks.followers().iter().enumerate() {
+                let colour = scene.followers.get(k).map_or(pal::FOLLOWER, |f| pal::group(f.group).0);
+                out.extend(track(g, t, colour, "track"));
             }
-            if self.frame.leader_path {
-                for w in scene.leader_path.windows(2) {
-                    c.dashed(self.to_pixel(w[0]), self.to_pixel(w[1]), lw, Some((6 * lw, 4 * lw)), pal::PATH);
+            out.extend(track(g, tracks.leader(), pal::LEADER, "leader-track"));
+        }
+        if layers.sonar && !scene.sonar.is_empty() {
+            let rays = scene.sonar.iter().map(|r| [g.px(r[0]), g.px(r[1])]).collect();
+            out.push(Item::stroked(Shape::Segments(rays), Pen::solid(pal::SONAR, 0.6 * lw), "sonar").clipped());
+        }
+        if layers.links {
+            // Vehicle links first, so that the leader's links stay visible on top.
+            for (kind, pen, class) in [
+                (LinkKind::Vehicle, Pen::solid(pal::LINK, lw), "link"),
+                (LinkKind::Broken, Pen::dashed(pal::BROKEN_LINK, lw, [4.0 * lw, 3.0 * lw]), "broken-link"),
+                (LinkKind::Leader, Pen::solid(pal::LEADER_LINK, lw), "leader-link"),
+                (LinkKind::Tracking, Pen::solid(pal::TRACKING_LINK, lw), "tracking-link"),
+            ] {
+                let segs: Vec<[Px; 2]> =
+                    scene.links.iter().filter(|l| l.kind == kind).map(|l| [g.px(l.a), g.px(l.b)]).collect();
+                if !segs.is_empty() {
+                    out.push(Item::stroked(Shape::Segments(segs), pen, class).clipped());
                 }
-            }
-            if self.frame.tracks {
-                for t in tracks.followers() {
-                    self.polyline(&mut c, t, lw, pal::FOLLOWER_TRACK);
-                }
-                self.polyline(&mut c, tracks.leader(), lw, pal::LEADER_TRACK);
-            }
-            if self.frame.sonar {
-                for ray in &scene.sonar {
-                    let (a, b) = (self.to_pixel(ray[0]), self.to_pixel(ray[1]));
-                    c.line(a, b, 1, pal::SONAR);
-                    c.disc(b[0], b[1], 1.5 * f64::from(lw), pal::SONAR);
-                }
-            }
-            if self.frame.links {
-                // Vehicle links first, so that the leader's links stay visible on top.
-                for (kind, colour) in [
-                    (LinkKind::Vehicle, pal::LINK),
-                    (LinkKind::Broken, pal::BROKEN_LINK),
-                    (LinkKind::Leader, pal::LEADER_LINK),
-                    (LinkKind::Tracking, pal::TRACKING_LINK),
-                ] {
-                    let dash = (kind == LinkKind::Broken).then_some((4 * lw, 3 * lw));
-                    for l in scene.links.iter().filter(|l| l.kind == kind) {
-                        c.dashed(self.to_pixel(l.a), self.to_pixel(l.b), lw, dash, colour);
-                    }
-                }
-            }
-            for f in &scene.followers {
-                self.robot(&mut c, f.center, f.radius, pal::FOLLOWER, pal::FOLLOWER_EDGE);
-            }
-            if scene.leader_is_body {
-                self.robot(&mut c, scene.leader.center, scene.leader.radius, pal::LEADER, pal::LEADER_EDGE);
-            } else {
-                // A virtual leader: a cross, no body.
-                let p = self.to_pixel(scene.leader.center);
-                let r = 4.0 * f64::from(lw) + 2.0;
-                c.line([p[0] - r, p[1] - r], [p[0] + r, p[1] + r], lw + 1, pal::LEADER);
-                c.line([p[0] - r, p[1] + r], [p[0] + r, p[1] - r], lw + 1, pal::LEADER);
             }
         }
-        if let Some(legend) = &self.legend {
-            self.legend(&mut img, legend, scene);
+        for f in &scene.followers {
+            let (fill, edge) = pal::group(f.group);
+            robot(&mut out, g, f, fill, edge, "follower");
         }
-        img
+        if scene.leader_is_body {
+            robot(&mut out, g, &scene.leader, pal::LEADER, pal::LEADER_EDGE, "leader");
+        } else {
+            let p = g.px(scene.leader.center);
+            let r = 4.0 * lw + 2.0;
+            let cross =
+                vec![[[p[0] - r, p[1] - r], [p[0] + r, p[1] + r]], [[p[0] - r, p[1] + r], [p[0] + r, p[1] - r]]];
+            out.push(Item::stroked(Shape::Segments(cross), Pen::solid(pal::LEADER, lw + 1.0), "leader").clipped());
+        }
+        let time = format!("t = {:.1} s", scene.time);
+        let anchor = if self.frame.layers.legend { Anchor::Start } else { Anchor::End };
+        out.push(Item::text(self.time_at, time, g.font, anchor, "time"));
+        out
     }
+}
 
-    fn polyline(&self, c: &mut Canvas<'_>, points: &[[f64; 2]], lw: u32, colour: [u8; 3]) {
-        for w in points.windows(2) {
-            c.line(self.to_pixel(w[0]), self.to_pixel(w[1]), lw, colour);
-        }
-    }
+/// A track as a translucent polyline in its robot's colour.
+fn track(g: &Geometry, points: &[[f64; 2]], colour: Rgb, class: &'static str) -> Option<Item> {
+    (points.len() >= 2).then(|| {
+        let pts = points.iter().map(|&p| g.px(p)).collect();
+        let pen = Pen { opacity: pal::TRACK_OPACITY, ..Pen::solid(colour, g.line) };
+        Item::stroked(Shape::Polyline(pts), pen, class).clipped()
+    })
+}
 
-    fn robot(&self, c: &mut Canvas<'_>, center: [f64; 2], radius: f64, fill: [u8; 3], edge: [u8; 3]) {
-        let p = self.to_pixel(center);
-        let r = (radius * self.scale).max(2.5);
-        c.disc(p[0], p[1], r, edge);
-        if r > 3.0 {
-            c.disc(p[0], p[1], r - (r / 5.0).clamp(1.0, 3.0), fill);
-        }
-    }
-
-    /// The legend strip: the time, swatches and names, a scale bar.
-    fn legend(&self, img: &mut RgbImage, legend: &Legend, scene: &Scene) {
-        let fs = legend.font_scale;
-        let text_h = i64::from(font::HEIGHT * fs);
-        let lw = i64::from(self.line_width() + 1);
-        let ch = i64::from(font::ADVANCE * fs);
-        let row_top =
-            |row: u32| i64::from(self.map_height) + 1 + i64::from(row * legend.row_height) + 3 * i64::from(fs);
-        let mut c = Canvas::new(img);
-        if let Some((_, x0, x1, label, label_x)) = &legend.bar {
-            let top = row_top(0);
-            let y = top + text_h / 2 - lw / 2;
-            c.fill_rect(*x0, y, *x1, y + lw, pal::TEXT);
-            for x in [*x0, *x1 - lw] {
-                c.fill_rect(x, top, x + lw, top + text_h, pal::TEXT);
-            }
-            c.text(*label_x, top, label, fs, pal::TEXT);
-        }
-        for &(row, x, item) in &legend.items {
-            let top = row_top(row);
-            let mid = top as f64 + text_h as f64 / 2.0;
-            let Some((name, swatch)) = item else {
-                c.text(x, top, &format!("t = {:.1} s", scene.time), fs, pal::TEXT);
-                continue;
-            };
-            match swatch {
-                Swatch::Disc(fill, edge) => {
-                    let r = text_h as f64 / 2.0;
-                    let cx = (x + ch) as f64;
-                    c.disc(cx, mid, r, edge);
-                    c.disc(cx, mid, r - (r / 5.0).clamp(1.0, 3.0), fill);
-                }
-                Swatch::Line(colour) => c.line([x as f64, mid], [(x + 2 * ch) as f64, mid], lw as u32, colour),
-                Swatch::Dashed(colour) => {
-                    let (a, b) = ([x as f64, mid], [(x + 2 * ch) as f64, mid]);
-                    let dash = (2 * lw as u32 + 1, lw as u32 + 1);
-                    c.dashed(a, b, lw as u32, Some(dash), colour);
-                }
-            }
-            c.text(x + 3 * ch, top, name, fs, pal::TEXT);
+/// A robot: its disc, at least 1.5 px across so that every robot shows; a differential
+/// robot adds its heading, a line from the centre out past its rim, and its holonomic point
+/// (2.23), the point its control moves, as a dot.
+fn robot(out: &mut Vec<Item>, g: &Geometry, d: &super::scene::Disc, fill: Rgb, edge: Rgb, class: &'static str) {
+    let c = g.px(d.center);
+    let r = g.len(d.radius).max(1.5);
+    let rim = Pen::solid(edge, (r / 6.0).clamp(0.5, 2.5));
+    out.push(Item::filled(Shape::Circle(c, r), fill, class).outlined(rim).clipped());
+    if d.differential {
+        // Past the rim, so that the heading of a robot a few pixels across still shows.
+        let reach = (1.5 * r).max(r + 4.0);
+        let tip = [c[0] + reach * d.heading.cos() as f32, c[1] - reach * d.heading.sin() as f32];
+        out.push(
+            Item::stroked(Shape::Polyline(vec![c, tip]), Pen::solid(edge, rim.width.max(1.0)), "heading").clipped(),
+        );
+        if d.hp != d.center {
+            out.push(Item::filled(Shape::Circle(g.px(d.hp), (r / 5.0).max(1.2)), edge, "hp").clipped());
         }
     }
 }
 
-#[derive(Debug, Clone, Copy)]
-enum Swatch {
-    Disc([u8; 3], [u8; 3]),
-    Line([u8; 3]),
-    Dashed([u8; 3]),
-}
-
-/// Paints the map area: obstacles win over unknown, unknown over free, so thin walls stay
-/// visible when a pixel covers several cells.
-fn raster_map(img: &mut RgbImage, map: &Map, scale: f64, map_height: u32, unknown_grey: bool) {
-    let width = img.width();
+/// The map's occupied and unknown cells as rectangles, crisp, clipped to the axes. Where a
+/// cell is smaller than a pixel, blocks of cells a pixel or more across are drawn instead,
+/// occupied if any cell is, else unknown if any is, so that thin walls survive; runs of
+/// equal blocks along a row and equal runs in successive rows merge.
+fn map_cells(items: &mut Vec<Item>, map: &Map, g: &Geometry, unknown_grey: bool) {
     if map.width == 0 || map.height == 0 || map.cells.len() != map.width * map.height {
-        for y in 0..map_height {
-            for x in 0..width {
-                img.put_pixel(x, y, Rgb(pal::FREE));
-            }
-        }
         return;
     }
-    let cells_per_px = 1.0 / (scale * map.resolution);
-    // Column range of cells under each pixel column, computed once.
-    let span = |i: u32, n: usize| -> (usize, usize) {
-        let a = (f64::from(i) * cells_per_px).floor().max(0.0) as usize;
-        let b = ((f64::from(i + 1) * cells_per_px).ceil() as usize).max(a + 1);
-        (a.min(n - 1), b.min(n))
+    let res = map.resolution;
+    let k = (1.0 / (res * g.scale)).ceil().max(1.0) as usize;
+    let v = g.view;
+    // Cell columns and rows that meet the view.
+    let span = |lo: f64, hi: f64, origin: f64, n: usize| {
+        let a = ((lo - origin) / res).floor().max(0.0) as usize;
+        let b = (((hi - origin) / res).ceil().max(0.0) as usize).min(n);
+        (a.min(b) / k * k, b)
     };
-    let cols: Vec<(usize, usize)> = (0..width).map(|i| span(i, map.width)).collect();
-    for j in 0..map_height {
-        // Pixel row j counts from the top; map rows from the bottom.
-        let (r0, r1) = span(map_height - 1 - j, map.height);
-        for (i, &(c0, c1)) in cols.iter().enumerate() {
-            let mut cell = MapCell::Free;
-            'search: for cy in r0..r1 {
-                for cx in c0..c1 {
-                    match map.cell(cx, cy) {
-                        MapCell::Occupied => {
-                            cell = MapCell::Occupied;
-                            break 'search;
-                        }
-                        MapCell::Unknown => cell = MapCell::Unknown,
-                        MapCell::Free => {}
-                    }
+    let (c0, c1) = span(v[0], v[1], map.origin[0], map.width);
+    let (r0, r1) = span(v[2], v[3], map.origin[1], map.height);
+    let block = |bx: usize, by: usize| {
+        let mut cell = MapCell::Free;
+        for cy in by..(by + k).min(r1) {
+            for cx in bx..(bx + k).min(c1) {
+                match map.cell(cx, cy) {
+                    MapCell::Occupied => return MapCell::Occupied,
+                    MapCell::Unknown if unknown_grey => cell = MapCell::Unknown,
+                    _ => {}
                 }
             }
-            let colour = match cell {
-                MapCell::Occupied => pal::OBSTACLE,
-                MapCell::Unknown if unknown_grey => pal::UNKNOWN,
-                _ => pal::FREE,
-            };
-            img.put_pixel(i as u32, j, Rgb(colour));
+        }
+        cell
+    };
+    // Open rectangles: (first column, end column, kind, first row, end row), in cells.
+    let mut open: Vec<(usize, usize, MapCell, usize, usize)> = Vec::new();
+    let mut done = Vec::new();
+    let mut by = r0;
+    while by < r1 {
+        let row_end = (by + k).min(r1);
+        let mut runs: Vec<(usize, usize, MapCell, usize, usize)> = Vec::new();
+        let mut bx = c0;
+        while bx < c1 {
+            let cell = block(bx, by);
+            let end = (bx + k).min(c1);
+            match runs.last_mut() {
+                Some((_, e, c, ..)) if *c == cell && *e == bx => *e = end,
+                _ => runs.push((bx, end, cell, by, row_end)),
+            }
+            bx = end;
+        }
+        let mut next = Vec::new();
+        for run in runs.into_iter().filter(|r| r.2 != MapCell::Free) {
+            match open.iter().position(|o| (o.0, o.1, o.2, o.4) == (run.0, run.1, run.2, by)) {
+                Some(i) => {
+                    let mut o = open.swap_remove(i);
+                    o.4 = row_end;
+                    next.push(o);
+                }
+                None => next.push(run),
+            }
+        }
+        done.append(&mut open);
+        open = next;
+        by = row_end;
+    }
+    done.append(&mut open);
+    done.sort_by_key(|o| (o.3, o.0));
+    for (x0, x1, cell, y0, y1) in done {
+        let (wx0, wx1) = (map.origin[0] + x0 as f64 * res, map.origin[0] + x1 as f64 * res);
+        let (wy0, wy1) = (map.origin[1] + y0 as f64 * res, map.origin[1] + y1 as f64 * res);
+        let (a, b) = (g.px([wx0, wy1]), g.px([wx1, wy0]));
+        let colour = if cell == MapCell::Occupied { pal::OBSTACLE } else { pal::UNKNOWN };
+        let mut item = Item::filled(Shape::Rect([a[0], a[1], b[0] - a[0], b[1] - a[1]]), colour, "map").clipped();
+        item.crisp = true;
+        items.push(item);
+    }
+}
+
+/// A legend swatch.
+#[derive(Debug, Clone, Copy)]
+enum Swatch {
+    Disc(Rgb, Rgb),
+    Heading(Rgb, Rgb),
+    Cross(Rgb),
+    Ring(Rgb),
+    Line(Pen),
+}
+
+/// The legend below the axes: the time's slot, then each thing drawn with its swatch,
+/// flowing over as many rows as needed. Returns its height and where the time goes.
+fn legend(items: &mut Vec<Item>, frame: &Frame, g: &Geometry, top: f32, width: f32) -> (f32, Px) {
+    let (fs, lw, layers, shows) = (g.font, g.line, &frame.layers, &frame.shows);
+    let mut entries: Vec<(String, Swatch)> = Vec::new();
+    if shows.virtual_leader {
+        entries.push(("virtual leader".into(), Swatch::Cross(pal::LEADER)));
+    } else {
+        entries.push(("leader".into(), Swatch::Disc(pal::LEADER, pal::LEADER_EDGE)));
+    }
+    if shows.groups <= 1 {
+        entries.push(("follower".into(), Swatch::Disc(pal::FOLLOWER, pal::FOLLOWER_EDGE)));
+    } else {
+        for k in 0..shows.groups.min(pal::GROUPS.len() as u32) {
+            let (fill, edge) = pal::group(k);
+            entries.push((format!("group {}", k + 1), Swatch::Disc(fill, edge)));
         }
     }
-}
-
-/// The largest 1, 2 or 5 × 10^k not above `target` (m); at least 1 mm.
-fn nice_length(target: f64) -> f64 {
-    if !(target.is_finite() && target > 1e-3) {
-        return 1e-3;
+    if shows.differential {
+        entries.push(("heading, HP".into(), Swatch::Heading(pal::FOLLOWER, pal::FOLLOWER_EDGE)));
     }
-    let k = target.log10().floor();
-    let base = 10f64.powf(k);
-    [5.0, 2.0, 1.0].into_iter().map(|m| m * base).find(|&l| l <= target * (1.0 + 1e-9)).unwrap_or(base)
+    if layers.links {
+        entries.push(("link".into(), Swatch::Line(Pen::solid(pal::LINK, lw + 0.5))));
+        entries.push(("leader link".into(), Swatch::Line(Pen::solid(pal::LEADER_LINK, lw + 0.5))));
+        if shows.tracking {
+            entries.push(("tracking link".into(), Swatch::Line(Pen::solid(pal::TRACKING_LINK, lw + 0.5))));
+            let dash = Pen::dashed(pal::BROKEN_LINK, lw + 0.5, [4.0 * lw, 3.0 * lw]);
+            entries.push(("broken link".into(), Swatch::Line(dash)));
+        }
+    }
+    if layers.tracks {
+        let track = |c| Swatch::Line(Pen { opacity: pal::TRACK_OPACITY, ..Pen::solid(c, lw + 0.5) });
+        entries.push(("track".into(), track(pal::FOLLOWER)));
+        entries.push(("leader track".into(), track(pal::LEADER)));
+    }
+    if layers.path && shows.path {
+        entries.push(("leader path".into(), Swatch::Line(Pen::dashed(pal::PATH, lw + 0.5, [6.0 * lw, 4.0 * lw]))));
+    }
+    if layers.goal && shows.goal {
+        entries.push(("goal".into(), Swatch::Ring(pal::GOAL)));
+    }
+    if layers.sonar && shows.sonar {
+        entries.push(("sonar".into(), Swatch::Line(Pen::solid(pal::SONAR, lw))));
+    }
+    let f = font();
+    let (gap, swatch_w, row_h) = (1.2 * fs, 2.0 * fs, 1.6 * fs);
+    let margin = g.left as f32;
+    let time_w = f.width(TIME_TEMPLATE, fs);
+    let (mut row, mut x) = (0u32, margin + time_w + gap);
+    let baseline = |row: u32| top + 0.2 * fs + row as f32 * row_h + fs;
+    let cap = f.cap_height(fs);
+    for (name, swatch) in entries {
+        let w = swatch_w + 0.4 * fs + f.width(&name, fs);
+        if x + w > width - 0.5 * fs && x > margin {
+            row += 1;
+            x = margin;
+        }
+        let y = baseline(row);
+        let mid = y - 0.5 * cap;
+        let (a, b) = ([x, mid], [x + swatch_w, mid]);
+        let centre = [x + 0.5 * swatch_w, mid];
+        let r = 0.45 * fs;
+        match swatch {
+            Swatch::Disc(fill, edge) => {
+                items.push(Item::filled(Shape::Circle(centre, r), fill, "legend").outlined(Pen::solid(edge, 1.0)));
+            }
+            Swatch::Heading(fill, edge) => {
+                items.push(Item::filled(Shape::Circle(centre, r), fill, "legend").outlined(Pen::solid(edge, 1.0)));
+                let tip = [centre[0] + r, centre[1]];
+                items.push(Item::stroked(Shape::Polyline(vec![centre, tip]), Pen::solid(edge, 1.0), "legend"));
+                items.push(Item::filled(Shape::Circle([centre[0] + 0.5 * r, centre[1]], 0.2 * r), edge, "legend"));
+            }
+            Swatch::Cross(c) => {
+                let s = 0.4 * fs;
+                let segs = vec![
+                    [[centre[0] - s, mid - s], [centre[0] + s, mid + s]],
+                    [[centre[0] - s, mid + s], [centre[0] + s, mid - s]],
+                ];
+                items.push(Item::stroked(Shape::Segments(segs), Pen::solid(c, lw + 1.0), "legend"));
+            }
+            Swatch::Ring(c) => items.push(Item::stroked(Shape::Circle(centre, r), Pen::solid(c, 1.5 * lw), "legend")),
+            Swatch::Line(pen) => items.push(Item::stroked(Shape::Polyline(vec![a, b]), pen, "legend")),
+        }
+        items.push(Item::text([x + swatch_w + 0.4 * fs, y], name, fs, Anchor::Start, "legend"));
+        x += w + gap;
+    }
+    ((row + 1) as f32 * row_h + 0.6 * fs, [margin, baseline(0)])
 }
 
-/// `2`, `0.5`, `0.02`: a scale-bar length without trailing zeros.
-fn trim_number(x: f64) -> String {
-    let s = format!("{x:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
+/// Ticks at multiples of a step of 1, 2 or 5 × 10^k, about `count` of them within
+/// `lo..=hi`, with labels of as many decimals as the step needs.
+fn ticks(lo: f64, hi: f64, count: f64) -> Vec<(f64, String)> {
+    let step = nice_step((hi - lo) / count.max(1.0));
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    if last - first > 1000 {
+        return Vec::new();
+    }
+    (first..=last)
+        .map(|k| {
+            let v = k as f64 * step;
+            let label = format!("{:.*}", decimals, if v.abs() < step * 1e-9 { 0.0 } else { v });
+            (v, label)
+        })
+        .collect()
+}
+
+/// The smallest 1, 2 or 5 × 10^k not below `target`.
+fn nice_step(target: f64) -> f64 {
+    if !(target.is_finite() && target > 0.0) {
+        return 1.0;
+    }
+    let base = 10f64.powf(target.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * base).find(|&s| s >= target * (1.0 - 1e-9)).unwrap_or(10.0 * base)
 }
 
 /// Draws the simulation's current state with `tracks`: the one-call form of [`Renderer`].
 pub fn render_png(sim: &Simulation, tracks: &Tracks, frame: &Frame) -> RgbImage {
-    Renderer::new(&Map::from_world(sim.world()), frame).draw(&Scene::from_simulation(sim), tracks)
+    let scene = Scene::from_simulation(sim);
+    let mut frame = frame.clone();
+    frame.shows.include(&scene);
+    Renderer::new(&Map::from_world(sim.world()), &frame).draw(&scene, tracks)
 }
 
 /// Encodes an image as PNG bytes.
@@ -414,111 +626,4 @@ pub fn encode_png(img: &RgbImage) -> Result<Vec<u8>, RenderError> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::render::scene::{Disc, Link};
-
-    fn map() -> Map {
-        // 20 m x 10 m at 0.5 m/cell; an obstacle column at x = 15..15.5 m.
-        let (w, h) = (40, 20);
-        let mut cells = vec![MapCell::Free; w * h];
-        for cy in 0..h {
-            cells[cy * w + 30] = MapCell::Occupied;
-        }
-        cells[0] = MapCell::Unknown;
-        Map { width: w, height: h, resolution: 0.5, origin: [-2.0, 1.0], cells }
-    }
-
-    fn scene() -> Scene {
-        let leader = Disc { center: [3.0, 6.0], radius: 0.5, heading: 0.0 };
-        let follower = Disc { center: [8.0, 4.0], radius: 0.5, heading: 0.0 };
-        Scene {
-            time: 1.5,
-            leader,
-            leader_is_body: true,
-            followers: vec![follower],
-            links: vec![Link { a: leader.center, b: follower.center, kind: LinkKind::Leader }],
-            sonar: vec![],
-            leader_path: vec![],
-            goal: None,
-        }
-    }
-
-    #[test]
-    fn robots_and_map_land_where_the_world_says() {
-        let r = Renderer::new(&map(), &Frame::with_width(400));
-        assert_eq!(r.size().0, 400);
-        let img = r.draw(&scene(), &Tracks::default());
-        let at = |p: [f64; 2]| {
-            let q = r.to_pixel(p);
-            img.get_pixel(q[0] as u32, q[1] as u32).0
-        };
-        assert_eq!(at([3.0, 6.0]), pal::LEADER);
-        assert_eq!(at([8.0, 4.0]), pal::FOLLOWER);
-        assert_eq!(at([13.25, 5.0]), pal::OBSTACLE);
-        assert_eq!(at([-1.9, 1.1]), pal::UNKNOWN);
-        assert_eq!(at([10.0, 9.0]), pal::FREE);
-        // Halfway along the leader link.
-        assert_eq!(at([5.5, 5.0]), pal::LEADER_LINK);
-        // 20 m across 400 px: 20 px a metre, 10 m tall plus the legend strip.
-        assert_eq!(r.map_height, 200);
-        assert!(r.size().1 > 200);
-        // Every pixel is a palette colour.
-        assert!(img.pixels().all(|p| pal::ALL.contains(&p.0)));
-    }
-
-    #[test]
-    fn thin_walls_survive_downscaling() {
-        let r = Renderer::new(&map(), &Frame { width: 16, legend: false, ..Frame::default() });
-        let img = r.draw(&Scene { followers: vec![], links: vec![], ..scene() }, &Tracks::default());
-        let dark = (0..img.width()).filter(|&x| img.get_pixel(x, 4).0 == pal::OBSTACLE).count();
-        assert!(dark >= 1, "the wall vanished");
-    }
-
-    #[test]
-    fn scale_bar_lengths_are_round() {
-        assert_eq!(nice_length(8.0), 5.0);
-        assert_eq!(nice_length(2.5), 2.0);
-        assert_eq!(nice_length(1.0), 1.0);
-        assert!((nice_length(0.37) - 0.2).abs() < 1e-12);
-        assert_eq!(trim_number(0.2), "0.2");
-        assert_eq!(trim_number(50.0), "50");
-    }
-
-    #[test]
-    fn test08_robots_show_in_their_colours_at_their_positions() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test08.toml");
-        let mut sim = crate::load(&path, &[]).unwrap();
-        let mut tracks = Tracks::new(0.0);
-        for _ in 0..100 {
-            tracks.record(&sim);
-            sim.step();
-        }
-        tracks.record(&sim);
-        let frame = Frame::with_width(600);
-        let img = render_png(&sim, &tracks, &frame);
-        let r = Renderer::new(&Map::from_world(sim.world()), &frame);
-        assert_eq!(img.dimensions(), r.size());
-        let at = |p: [f64; 2]| {
-            let q = r.to_pixel(p);
-            img.get_pixel(q[0] as u32, q[1] as u32).0
-        };
-        assert_eq!(at(sim.leader_position()), pal::LEADER);
-        let followers = &sim.positions()[1..];
-        assert_eq!(followers.len(), 4);
-        for &p in followers {
-            assert_eq!(at(p), pal::FOLLOWER, "follower at {p:?}");
-        }
-        for colour in [pal::LEADER_TRACK, pal::FOLLOWER_TRACK, pal::LINK, pal::LEADER_LINK, pal::OBSTACLE, pal::TEXT] {
-            assert!(img.pixels().any(|p| p.0 == colour), "no {colour:?} pixel");
-        }
-    }
-
-    #[test]
-    fn png_bytes_decode_to_the_same_image() {
-        let img = Renderer::new(&map(), &Frame::with_width(100)).draw(&scene(), &Tracks::default());
-        let bytes = encode_png(&img).unwrap();
-        let back = image::load_from_memory(&bytes).unwrap().to_rgb8();
-        assert_eq!(back, img);
-    }
-}
+mod tests;

@@ -1,9 +1,12 @@
-//! Animated GIFs of figures. Frames are indexed against the fixed [`palette`](super::palette)
-//! (no quantiser, so the same run gives the same bytes); each frame stores only the rectangle
+//! Animated GIFs of figures. Frames are indexed against the fixed table of
+//! [`palette::gif_table`], the figure colours and their blends with white, each pixel to
+//! its nearest entry (no adaptive quantiser, so the same run gives the same bytes and every
+//! frame the same colours); each frame stores only the rectangle
 //! that changed since the previous one, with its unchanged pixels transparent (long runs of
 //! one index, which LZW packs well), and a frame equal to the previous one lengthens its
 //! delay instead of being stored.
 
+use std::collections::HashMap;
 use std::io::Write;
 
 use image::RgbImage;
@@ -11,8 +14,10 @@ use image::RgbImage;
 use super::error::RenderError;
 use super::palette;
 
-/// The palette's spare entry, used as the transparent index of partial frames.
-const TRANSPARENT: u8 = (palette::ALL.len() - 1) as u8;
+/// The index after the colour table's last, used as the transparent index of partial frames.
+fn transparent() -> u8 {
+    palette::gif_table().len() as u8
+}
 
 /// A frame waiting for its successor (which may extend its delay).
 struct Pending {
@@ -34,6 +39,8 @@ pub struct GifEncoder<W: Write> {
     previous: Vec<u8>,
     pending: Option<Pending>,
     frames: usize,
+    /// Colours seen so far and their table index.
+    indices: HashMap<[u8; 3], u8>,
 }
 
 impl<W: Write> std::fmt::Debug for GifEncoder<W> {
@@ -58,11 +65,21 @@ impl<W: Write> GifEncoder<W> {
         if w16 == 0 || h16 == 0 {
             return Err(size_error("empty frame"));
         }
-        let flat: Vec<u8> = palette::ALL.iter().flatten().copied().collect();
+        let mut flat: Vec<u8> = palette::gif_table().iter().flatten().copied().collect();
+        flat.extend([255, 0, 255]);
         let mut encoder = gif::Encoder::new(w, w16, h16, &flat)?;
         encoder.set_repeat(gif::Repeat::Infinite)?;
         let cs = if frame_time.is_finite() { (frame_time * 100.0).round().clamp(2.0, 65535.0) } else { 10.0 };
-        Ok(Self { encoder, width, height, delay: cs as u16, previous: Vec::new(), pending: None, frames: 0 })
+        Ok(Self {
+            encoder,
+            width,
+            height,
+            delay: cs as u16,
+            previous: Vec::new(),
+            pending: None,
+            frames: 0,
+            indices: HashMap::new(),
+        })
     }
 
     /// Frames pushed so far (identical frames included).
@@ -80,7 +97,7 @@ impl<W: Write> GifEncoder<W> {
                 message: format!("frame differs from the animation's {} x {} px", self.width, self.height),
             });
         }
-        let indexed = index(img);
+        let indexed = self.index(img);
         self.frames += 1;
         let (w, h) = (self.width as usize, self.height as usize);
         let rect = if self.previous.is_empty() { Some((0, 0, w, h)) } else { changed(&self.previous, &indexed, w, h) };
@@ -100,7 +117,7 @@ impl<W: Write> GifEncoder<W> {
                         pixels.extend_from_slice(&indexed[row]);
                     } else {
                         let (new, old) = (&indexed[row.clone()], &self.previous[row]);
-                        pixels.extend(new.iter().zip(old).map(|(&n, &o)| if n == o { TRANSPARENT } else { n }));
+                        pixels.extend(new.iter().zip(old).map(|(&n, &o)| if n == o { transparent() } else { n }));
                     }
                 }
                 // The rectangle lies inside a frame whose sides fit u16, checked in `new`.
@@ -122,7 +139,7 @@ impl<W: Write> GifEncoder<W> {
     fn flush(&mut self) -> Result<(), RenderError> {
         if let Some(p) = self.pending.take() {
             let mut frame =
-                gif::Frame::from_indexed_pixels(p.width, p.height, p.pixels, p.transparent.then_some(TRANSPARENT));
+                gif::Frame::from_indexed_pixels(p.width, p.height, p.pixels, p.transparent.then(transparent));
             frame.left = p.left;
             frame.top = p.top;
             frame.delay = p.delay;
@@ -138,17 +155,23 @@ impl<W: Write> GifEncoder<W> {
     }
 }
 
-/// Palette indices of an image's pixels.
-fn index(img: &RgbImage) -> Vec<u8> {
-    let mut last = ([0u8; 3], 0u8, false);
-    img.pixels()
-        .map(|p| {
-            if !(last.2 && last.0 == p.0) {
-                last = (p.0, palette::index_of(p.0), true);
-            }
-            last.1
-        })
-        .collect()
+impl<W: Write> GifEncoder<W> {
+    /// Table indices of an image's pixels; each colour is looked up once an animation, and
+    /// a run of one colour (most of a figure) once a run.
+    fn index(&mut self, img: &RgbImage) -> Vec<u8> {
+        let mut last: Option<([u8; 3], u8)> = None;
+        let mut out = Vec::with_capacity(img.as_raw().len() / 3);
+        for px in img.as_raw().chunks_exact(3) {
+            let c = [px[0], px[1], px[2]];
+            let i = match last {
+                Some((l, i)) if l == c => i,
+                _ => *self.indices.entry(c).or_insert_with(|| palette::nearest(c)),
+            };
+            last = Some((c, i));
+            out.push(i);
+        }
+        out
+    }
 }
 
 /// The bounding box `(x0, y0, x1, y1)` (exclusive ends) of the pixels that differ.
@@ -195,8 +218,8 @@ mod tests {
         assert_eq!((f1.width, f1.height, f1.delay), (30, 20, 10));
         let f2 = dec.read_next_frame().unwrap().unwrap().clone();
         assert_eq!((f2.left, f2.top, f2.width, f2.height, f2.delay), (5, 7, 4, 1, 20));
-        assert!(f2.buffer.iter().all(|&i| i == palette::index_of(palette::LEADER)));
-        assert_eq!(f2.transparent, Some(TRANSPARENT));
+        assert!(f2.buffer.iter().all(|&i| i == palette::nearest(palette::LEADER)));
+        assert_eq!(f2.transparent, Some(transparent()));
         assert!(dec.read_next_frame().unwrap().is_none());
     }
 

@@ -1,26 +1,28 @@
-//! Figures: a small software rasteriser that draws a run like the thesis' figures (world,
-//! robots, links, tracks, sonar rays, a legend and a scale bar), as PNG stills and GIF
-//! animations.
+//! Figures: a run drawn like the thesis' figures (world, robots, links, tracks, sonar rays)
+//! with axes in metres and a legend, as SVG, anti-aliased PNG stills and GIF animations.
 //!
 //! What is drawn is a [`Scene`], one instant of a run, taken from a [`Simulation`] by
 //! [`Scene::from_simulation`] or read back from a recording ([`crate::record::Recording`]);
-//! the world is a [`Map`]. A [`Renderer`] rasterises the map once at the chosen width and
-//! then draws scenes over it; [`render_png`] is the one-call form for a simulation.
-//! Every pixel takes a colour of the fixed [`palette`], so that GIF frames need no
-//! quantiser and PNGs of the same run are the same bytes.
+//! the world is a [`Map`]. A [`Renderer`] lays out a figure of the map once, as a list of
+//! shapes (`draw`), and then adds each scene's: the SVG writer (`svg`) and the rasteriser
+//! (`raster`, tiny-skia) render the same list, so the vector and the bitmap figures agree.
+//! Text is set in a bundled subset of DejaVu Sans (`font`). [`render_png`] is the
+//! one-call form for a simulation.
 //!
 //! [`Simulation`]: crate::Simulation
 
-mod canvas;
+mod draw;
 mod error;
 mod font;
 mod frame;
 mod gif;
 pub mod palette;
+mod raster;
 mod scene;
+mod svg;
 
 pub use error::RenderError;
-pub use frame::{Frame, Renderer, encode_png, render_png};
+pub use frame::{Frame, Layers, Renderer, Shows, encode_png, fit, render_png, valid_view};
 pub use gif::GifEncoder;
 pub use image::RgbImage;
-pub use scene::{Disc, Link, LinkKind, Map, MapCell, Scene, Tracks};
+pub use scene::{Disc, Link, LinkKind, Map, MapCell, Scene, Tracks, colour_groups, union};

@@ -76,6 +76,12 @@ impl Map {
         }
     }
 
+    /// The map's rectangle, `[x0, x1, y0, y1]` (m).
+    pub fn bounds(&self) -> [f64; 4] {
+        let e = self.extent();
+        [self.origin[0], self.origin[0] + e[0], self.origin[1], self.origin[1] + e[1]]
+    }
+
     /// World size (m) along x and y.
     pub fn extent(&self) -> [f64; 2] {
         [self.width as f64 * self.resolution, self.height as f64 * self.resolution]
@@ -97,6 +103,32 @@ pub struct Disc {
     pub radius: f64,
     /// Heading (rad).
     pub heading: f64,
+    /// A differential-drive robot (drawn with its heading and holonomic point).
+    pub differential: bool,
+    /// The holonomic point (2.23), the point the control moves: the centre of a holonomic
+    /// robot.
+    pub hp: [f64; 2],
+    /// Colour group ([`crate::render::palette::GROUPS`]): 0 for a team without groups; in a
+    /// hierarchy, the rank of the lowest-level formation the robot leads or belongs to.
+    pub group: u32,
+}
+
+impl Disc {
+    /// A holonomic body of group 0.
+    pub fn body(center: [f64; 2], radius: f64, heading: f64) -> Self {
+        Self { center, radius, heading, differential: false, hp: center, group: 0 }
+    }
+}
+
+/// Each follower's colour group: the rank, among the followers' groups, of the formation a
+/// robot leads (if it leads one) or belongs to ([`Topology::group`]). A team without groups
+/// is all 0.
+pub fn colour_groups(topology: &Topology) -> Vec<u32> {
+    let followers = topology.group.get(1..).unwrap_or_default();
+    let mut distinct: Vec<f64> = followers.to_vec();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    followers.iter().map(|g| distinct.partition_point(|d| d < g) as u32).collect()
 }
 
 /// Which potential a link carries.
@@ -151,15 +183,20 @@ impl Scene {
     /// The simulation's current state.
     pub fn from_simulation(sim: &Simulation) -> Self {
         let (pos, radii, headings) = (sim.positions(), sim.radii(), sim.headings());
+        let (hp, kinds) = (sim.hp_positions(), sim.kinds());
         let body = sim.leader_is_body();
         let first = usize::from(body);
-        let leader = Disc {
-            center: sim.leader_position(),
-            radius: if body { radii[0] } else { 0.0 },
-            heading: if body { headings[0] } else { 0.0 },
+        let disc = |i: usize, group: u32| Disc {
+            center: pos[i],
+            radius: radii[i],
+            heading: headings[i],
+            differential: kinds[i] == RobotKind::Differential,
+            hp: hp[i],
+            group,
         };
-        let followers: Vec<Disc> =
-            (first..pos.len()).map(|i| Disc { center: pos[i], radius: radii[i], heading: headings[i] }).collect();
+        let leader = if body { disc(0, 0) } else { Disc::body(sim.leader_position(), 0.0, 0.0) };
+        let groups = colour_groups(sim.topology());
+        let followers: Vec<Disc> = (first..pos.len()).map(|i| disc(i, groups[i - first])).collect();
         let caps = sim.attraction_points();
         let links =
             links(&leader, &followers, sim.topology(), &caps, |i, j| sim.link_dropped(i, j) || sim.link_dropped(j, i));
@@ -181,6 +218,30 @@ impl Scene {
             leader_path,
             goal: sim.scenario().goal.map(|g| (g.center, g.radius)),
         }
+    }
+}
+
+/// The smallest `[x0, x1, y0, y1]` (m) holding `points`, each grown by its radius.
+fn bounds(points: impl IntoIterator<Item = ([f64; 2], f64)>) -> Option<[f64; 4]> {
+    points.into_iter().filter(|(p, r)| p[0].is_finite() && p[1].is_finite() && r.is_finite()).fold(None, |b, (p, r)| {
+        let [x0, x1, y0, y1] = b.unwrap_or([f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY]);
+        Some([x0.min(p[0] - r), x1.max(p[0] + r), y0.min(p[1] - r), y1.max(p[1] + r)])
+    })
+}
+
+/// The union of two optional boxes.
+pub fn union(a: Option<[f64; 4]>, b: Option<[f64; 4]>) -> Option<[f64; 4]> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some([a[0].min(b[0]), a[1].max(b[1]), a[2].min(b[2]), a[3].max(b[3])]),
+        (a, b) => a.or(b),
+    }
+}
+
+impl Scene {
+    /// What the scene's robots and the leader's path cover, `[x0, x1, y0, y1]` (m).
+    pub fn bounds(&self) -> Option<[f64; 4]> {
+        let robots = self.followers.iter().chain([&self.leader]).map(|d| (d.center, d.radius));
+        bounds(robots.chain(self.leader_path.iter().map(|&p| (p, 0.0))))
     }
 }
 
@@ -312,6 +373,22 @@ impl Tracks {
     pub fn followers(&self) -> &[Vec<[f64; 2]>] {
         self.paths.get(1..).unwrap_or_default()
     }
+
+    /// What the tracks cover, `[x0, x1, y0, y1]` (m).
+    pub fn bounds(&self) -> Option<[f64; 4]> {
+        bounds(self.paths.iter().flatten().map(|&p| (p, 0.0)))
+    }
+
+    /// How many points each track holds: with [`Self::prefix`], the tracks as they were.
+    pub fn lengths(&self) -> Vec<usize> {
+        self.paths.iter().map(Vec::len).collect()
+    }
+
+    /// The tracks cut to `lengths` (from [`Self::lengths`] earlier: tracks only grow).
+    pub fn prefix(&self, lengths: &[usize]) -> Self {
+        let paths = self.paths.iter().zip(lengths).map(|(p, &n)| p[..n.min(p.len())].to_vec()).collect();
+        Self { paths, min_spacing: self.min_spacing }
+    }
 }
 
 #[cfg(test)]
@@ -378,8 +455,8 @@ mod tests {
     fn links_respect_cutoffs_and_zero_gains() {
         use crate::potential::PotentialKind;
         let link = |xi: f64, d1: f64| LinkParams { kind: PotentialKind::CubicLog, xi, d0: 1.0, d1, bump: None };
-        let leader = Disc { center: [0.0, 0.0], radius: 0.25, heading: 0.0 };
-        let f = |x: f64| Disc { center: [x, 0.0], radius: 0.25, heading: 0.0 };
+        let leader = Disc::body([0.0, 0.0], 0.25, 0.0);
+        let f = |x: f64| Disc::body([x, 0.0], 0.25, 0.0);
         let followers = [f(1.0), f(3.0), f(10.0)];
         let flat = Topology::flat(4, link(1.0, 5.0), link(1.0, 7.5));
         let count = |l: &[Link], kind| l.iter().filter(|k| k.kind == kind).count();

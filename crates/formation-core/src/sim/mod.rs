@@ -204,6 +204,10 @@ impl Simulation {
             })
             .collect()
     }
+    /// Holonomic-point offsets `l` (m, 2.23), row by row: 0 for holonomic robots.
+    pub fn hp_offsets(&self) -> Vec<f64> {
+        self.bodies[self.first_body()..].iter().map(|b| b.l).collect()
+    }
     /// Robot kinds, row by row.
     pub fn kinds(&self) -> Vec<crate::scenario::RobotKind> {
         self.bodies[self.first_body()..].iter().map(|b| b.kind).collect()
