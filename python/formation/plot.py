@@ -43,8 +43,6 @@ _TRACK_ALPHA = 0.55
 _LINE_WIDTH = 0.8
 # A heading mark reaches this many radii from the centre (the engine's figures do the same).
 _HEADING_REACH = 1.5
-# Legend entries of colour groups, at most; further groups share one "…" entry.
-_MAX_GROUP_ENTRIES = 8
 
 
 def _pyplot() -> Any:
@@ -268,13 +266,18 @@ def plot(
             entry("leader", PALETTE["leader_edge"], marker="o", linestyle="none", markerfacecolor=PALETTE["leader"])
         else:
             entry("virtual leader", PALETTE["leader"], marker="x", linestyle="none")
-        present = sorted(set(groups.tolist()))
-        for g in present[:_MAX_GROUP_ENTRIES]:
-            fill, edge = GROUP_COLOURS[g % len(GROUP_COLOURS)]
-            label = f"group {g + 1}" if len(present) > 1 else "follower"
+        # As the engine: one entry a group; when there are more groups than colours, one a
+        # colour, naming the groups that share it.
+        n_groups, n_colours = int(groups.max()) + 1 if len(groups) else 1, len(GROUP_COLOURS)
+        for g in range(min(n_groups, n_colours)):
+            fill, edge = GROUP_COLOURS[g]
+            if n_groups == 1:
+                label = "follower"
+            elif n_groups <= n_colours:
+                label = f"group {g + 1}"
+            else:
+                label = f"groups {g + 1}, {g + 1 + n_colours}, …"
             entry(label, edge, marker="o", linestyle="none", markerfacecolor=fill)
-        if len(present) > _MAX_GROUP_ENTRIES:
-            entry("…", "none", linestyle="none")
         if diff:
             # A disc with its holonomic point: two markers drawn over each other.
             fill, edge = GROUP_COLOURS[0]

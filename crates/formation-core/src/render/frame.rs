@@ -449,18 +449,24 @@ fn map_cells(items: &mut Vec<Item>, map: &Map, g: &Geometry, unknown_grey: bool)
             }
             bx = end;
         }
-        let mut next = Vec::new();
+        // Both lists run left to right without overlaps: one merging walk pairs a run with
+        // the open rectangle of the same columns and kind, and closes the others.
+        let mut next = Vec::with_capacity(runs.len());
+        let mut j = 0;
         for run in runs.into_iter().filter(|r| r.2 != MapCell::Free) {
-            match open.iter().position(|o| (o.0, o.1, o.2, o.4) == (run.0, run.1, run.2, by)) {
-                Some(i) => {
-                    let mut o = open.swap_remove(i);
-                    o.4 = row_end;
-                    next.push(o);
+            while j < open.len() && open[j].0 < run.0 {
+                done.push(open[j]);
+                j += 1;
+            }
+            match open.get(j) {
+                Some(o) if (o.0, o.1, o.2) == (run.0, run.1, run.2) => {
+                    next.push((o.0, o.1, o.2, o.3, row_end));
+                    j += 1;
                 }
-                None => next.push(run),
+                _ => next.push(run),
             }
         }
-        done.append(&mut open);
+        done.extend_from_slice(&open[j..]);
         open = next;
         by = row_end;
     }
@@ -500,9 +506,16 @@ fn legend(items: &mut Vec<Item>, frame: &Frame, g: &Geometry, top: f32, width: f
     if shows.groups <= 1 {
         entries.push(("follower".into(), Swatch::Disc(pal::FOLLOWER, pal::FOLLOWER_EDGE)));
     } else {
-        for k in 0..shows.groups.min(pal::GROUPS.len() as u32) {
+        // Colours repeat after the last: then each swatch names the groups that share it.
+        let n = pal::GROUPS.len() as u32;
+        for k in 0..shows.groups.min(n) {
             let (fill, edge) = pal::group(k);
-            entries.push((format!("group {}", k + 1), Swatch::Disc(fill, edge)));
+            let name = if shows.groups <= n {
+                format!("group {}", k + 1)
+            } else {
+                format!("groups {}, {}, …", k + 1, k + 1 + n)
+            };
+            entries.push((name, Swatch::Disc(fill, edge)));
         }
     }
     if shows.differential {

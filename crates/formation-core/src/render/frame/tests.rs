@@ -215,3 +215,50 @@ fn png_bytes_decode_to_the_same_image() {
     let back = image::load_from_memory(&bytes).unwrap().to_rgb8();
     assert_eq!(back, img);
 }
+
+#[test]
+fn more_groups_than_colours_name_the_groups_each_colour_stands_for() {
+    let mut s = scene();
+    s.followers = (0..10).map(|g| Disc { group: g, ..Disc::body([g as f64, 3.0], 0.2, 0.0) }).collect();
+    let mut frame = Frame::with_width(800);
+    frame.shows.include(&s);
+    assert_eq!(frame.shows.groups, 10);
+    let svg = Renderer::new(&map(), &frame).svg(&s, &Tracks::default());
+    assert!(svg.contains(">groups 1, 8, …</text>") && svg.contains(">groups 7, 14, …</text>"));
+    assert!(!svg.contains(">group 1</text>") && !svg.contains(">groups 8,"));
+    // Group 8 is drawn in group 1's colours.
+    let fill = |g: u32| format!("fill=\"{}\"", pal::hex(pal::group(g).0));
+    assert_eq!(fill(7), fill(0));
+}
+
+#[test]
+fn map_rectangles_cover_exactly_the_occupied_cells() {
+    // A map of scattered obstacles and unknown cells: painted rectangles, crisp, must cover
+    // each occupied cell's centre and no free one's.
+    let (w, h) = (37, 23);
+    let cells: Vec<MapCell> = (0..w * h)
+        .map(|i| match (i * 7919) % 11 {
+            0 | 3 | 4 => MapCell::Occupied,
+            7 => MapCell::Unknown,
+            _ => MapCell::Free,
+        })
+        .collect();
+    let m = Map { width: w, height: h, resolution: 1.0, origin: [0.0, 0.0], cells };
+    let r = Renderer::new(&m, &Frame { layers: Layers::parse("grid,legend").unwrap(), ..Frame::with_width(37 * 20 + 80) });
+    let empty = Scene { followers: vec![], links: vec![], leader_is_body: false, ..scene() };
+    let img = r.draw(&empty, &Tracks::default());
+    for cy in 0..h {
+        for cx in 0..w {
+            let p = [cx as f64 + 0.5, cy as f64 + 0.5];
+            if (p[0] - empty.leader.center[0]).abs() < 2.0 && (p[1] - empty.leader.center[1]).abs() < 2.0 {
+                continue; // the virtual leader's cross
+            }
+            let want = match m.cell(cx, cy) {
+                MapCell::Occupied => pal::OBSTACLE,
+                MapCell::Unknown => pal::UNKNOWN,
+                MapCell::Free => pal::FREE,
+            };
+            assert_eq!(at(&r, &img, p), want, "cell ({cx}, {cy})");
+        }
+    }
+}
