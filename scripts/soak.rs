@@ -62,7 +62,7 @@ fn main() -> ExitCode {
     let mut sim = Simulation::new(&scenario()).unwrap_or_else(|e| panic!("soak world: {e}"));
     println!(
         "soak: {} bodies ({} followers), {steps} steps, sample every {every}, {} rayon threads",
-        sim.n_bodies(),
+        sim.n_robots(),
         sim.n_followers(),
         rayon::current_num_threads()
     );

@@ -52,7 +52,7 @@ fn a_leader_alone_runs_without_pair_metrics() {
             &format!("[team]\nleader = [30.0, 30.0]\nfollowers = {followers}\n[leader]\npath = [[40.0, 35.0]]"),
         )
         .unwrap();
-        assert_eq!((sim.n_bodies(), sim.n_followers()), (1, 0));
+        assert_eq!((sim.n_robots(), sim.n_followers()), (1, 0));
         run_finite(&mut sim, 300);
         let m = sim.metrics();
         assert_eq!(m.min_pair_distance_m, None, "{m:?}");

@@ -295,11 +295,11 @@ fn all_finite(sim: &Simulation) -> bool {
 fn metrics_finite(sim: &Simulation) -> Result<(), String> {
     let m = sim.metrics();
     // A virtual leader alone simulates no body: no clearance is reported.
-    if (sim.n_bodies() == 0) != m.min_obstacle_clearance_m.is_none() {
+    if (sim.n_robots() == 0) != m.min_obstacle_clearance_m.is_none() {
         return Err(format!(
             "min_obstacle_clearance_m {:?} with {} bodies",
             m.min_obstacle_clearance_m,
-            sim.n_bodies()
+            sim.n_robots()
         ));
     }
     for (name, v) in m.entries() {

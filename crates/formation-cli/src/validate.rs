@@ -39,12 +39,12 @@ pub fn validate(args: &ValidateArgs) -> Result<(), Failure> {
             "occupied_cells": c.occupied,
             "free_cells": c.free,
             "unknown_cells": c.unknown,
-            "n_robots": sim.n_bodies(),
+            "n_robots": sim.n_robots(),
         });
         print(&format!("{doc}\n"));
     }
     if !args.print && !args.json {
-        print(&format!("{}: ok ({} robots)\n", args.scenario.scenario.display(), sim.n_bodies()));
+        print(&format!("{}: ok ({} robots)\n", args.scenario.scenario.display(), sim.n_robots()));
     }
     Ok(())
 }

@@ -393,7 +393,7 @@ impl PySimulation {
     #[getter]
     fn sonar_readings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let data = self.inner.sonar_readings().to_vec();
-        matrix(py, self.inner.n_bodies(), self.inner.n_bearings(), data)
+        matrix(py, self.inner.n_robots(), self.inner.n_bearings(), data)
     }
 
     /// The leader's position (m), robot or virtual point, float64 (2,); a fresh copy.
@@ -429,7 +429,7 @@ impl PySimulation {
     /// Bodies simulated: followers, and the leader when it is a robot (rows of `positions`).
     #[getter]
     fn n_robots(&self) -> usize {
-        self.inner.n_bodies()
+        self.inner.n_robots()
     }
 
     /// Followers.
@@ -459,7 +459,7 @@ impl PySimulation {
     fn __repr__(&self) -> String {
         format!(
             "Simulation(n_robots={}, n_followers={}, steps_taken={}, time={:?})",
-            self.inner.n_bodies(),
+            self.inner.n_robots(),
             self.inner.n_followers(),
             self.inner.steps_taken(),
             self.inner.time()

@@ -152,7 +152,7 @@ pub fn serve(args: &ServeArgs) -> Result<(), Failure> {
          Foxglove WebSocket  ws://{}  (foxglove.websocket.v1)\n  \
          page                http://{}/\n  \
          operator            geometry_msgs/Twist JSON on /cmd_vel: linear.x, linear.y (m/s, world frame){limit}\n",
-        sim.n_bodies(),
+        sim.n_robots(),
         sim.n_followers(),
         args.speed,
         host(ws_addr),

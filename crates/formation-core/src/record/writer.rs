@@ -156,7 +156,8 @@ impl Recorder {
         meta.insert("seed".to_string(), scenario.sim.seed.to_string());
         meta.insert("dt".to_string(), scenario.sim.dt.to_string());
         meta.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
-        meta.insert("n_bodies".to_string(), sim.n_bodies().to_string());
+        // The recording format's key (docs/recordings.md) predates the method's name.
+        meta.insert("n_bodies".to_string(), sim.n_robots().to_string());
         meta.insert("n_followers".to_string(), sim.n_followers().to_string());
         meta.insert("leader".to_string(), if sim.leader_is_body() { "robot" } else { "virtual" }.to_string());
         meta.insert("frame".to_string(), FRAME.to_string());

@@ -7,7 +7,7 @@ use rand_pcg::Pcg64;
 
 use super::measure::Measurements;
 use super::neighbours::NeighbourGrid;
-use super::{Simulation, State, StepParams};
+use super::{Model, Run, Scratch, Simulation, State, StepParams};
 use crate::error::{Error, ScenarioError, WorldError};
 use crate::leader::LeaderDriver;
 use crate::navigation::{Disc, NavigationFunction, SphereWorld};
@@ -38,6 +38,32 @@ impl Simulation {
     /// validated again: its fields are public, and a caller may have changed one since it
     /// was loaded.
     pub fn with_world(scenario: &Scenario, world: Arc<World>) -> Result<Self, Error> {
+        Ok(Self::start(Arc::new(Model::new(scenario, world)?)))
+    }
+
+    /// The simulation at the start of `model`'s run.
+    fn start(model: Arc<Model>) -> Self {
+        let (run, scratch) = (Run::start(&model), Scratch::new(&model));
+        let n = run.state.x.len();
+        let mut sim = Self { model, run, scratch, measurements: Measurements::new(n, f64::INFINITY) };
+        sim.measurements = sim.new_measurements();
+        sim
+    }
+
+    /// Back to the initial state with a new seed, in the gymnasium manner: the same
+    /// simulation as one built with that seed.
+    pub fn reset(&mut self, seed: u64) {
+        // The seed is part of the scenario a recording names: a clone's model is its own.
+        Arc::make_mut(&mut self.model).scenario.sim.seed = seed;
+        *self = Self::start(Arc::clone(&self.model));
+    }
+}
+
+impl Model {
+    /// The one validation stage: checks the scenario, places the team on the world,
+    /// resolves the per-robot overrides, the links' topology, the leader's path and the
+    /// navigation function. Every failure names the key (or the world's pixel) at fault.
+    pub(crate) fn new(scenario: &Scenario, world: Arc<World>) -> Result<Self, Error> {
         scenario.validate()?;
         let map_path = scenario.base_dir.join(scenario.world.map.as_deref().unwrap_or(Path::new("(sphere world)")));
         let fail = |key: &str, message: String| -> Error {
@@ -188,71 +214,66 @@ impl Simulation {
             omega: vec![0.0; n],
         };
         let field = Arc::new(DistanceField::new(&world.grid));
-        let seed = scenario.sim.seed;
         let driver = LeaderDriver::new(leader_path(scenario, &world, team[0].0)?, scenario.leader.speed);
-        let mut sim = Self {
+        Ok(Model {
             scenario: scenario.clone(),
             params,
             leader_is_body,
             radius: specs.iter().map(|s| s.body.radius).collect(),
             bodies: specs.iter().map(|s| s.body).collect(),
-            hp_velocity: vec![[0.0; 2]; n],
-            hp_x: state.x.clone(),
-            hp_y: state.y.clone(),
-            track_log: TrackLog::new(scenario.tracking.log_len, scenario.tracking.log_spacing),
             navigation: navigation(scenario, &world)?,
-            caps: vec![None; n],
             topology: Arc::new(topology),
-            neighbours: Default::default(),
-            mutual: Default::default(),
             contact_reach: 2.0 * specs.iter().map(|s| s.body.radius + s.body.l).fold(0.0, f64::max),
-            contacts: Default::default(),
-            actions: vec![[0.0; 2]; n],
-            memory: super::ControlMemory { goal_distance: vec![0.0; n - 1], actions: vec![[0.0; 2]; n - 1] },
-            bodies_grid: Default::default(),
-            nearest_other_group: vec![f64::INFINITY; n],
-            dropped: vec![0; n],
-            initial: state.clone(),
-            state,
-            initial_driver: driver.clone(),
-            driver,
-            time: 0.0,
-            steps: 0,
-            force: vec![[0.0; 2]; n],
-            repulsion: vec![[0.0; 2]; n],
-            readings: vec![f64::INFINITY; n * sonar.len().max(1)],
-            nearest: vec![f64::INFINITY; n],
-            clearance: vec![f64::INFINITY; n],
-            random_rngs: streams(seed, 1, n),
-            sonar_rngs: streams(seed, 2, n),
-            measurements: Measurements::new(n, f64::INFINITY),
+            initial: state,
+            initial_driver: driver,
             sonar,
             world,
             field,
             warnings,
-        };
-        sim.measurements = sim.new_measurements();
-        Ok(sim)
+        })
     }
+}
 
-    /// Back to the initial state with a new seed, in the gymnasium manner.
-    pub fn reset(&mut self, seed: u64) {
-        let n = self.state.x.len();
-        self.state = self.initial.clone();
-        self.scenario.sim.seed = seed;
-        self.driver = self.initial_driver.clone();
-        self.time = 0.0;
-        self.steps = 0;
-        self.random_rngs = streams(seed, 1, n);
-        self.sonar_rngs = streams(seed, 2, n);
-        self.readings.fill(f64::INFINITY);
-        self.track_log = TrackLog::new(self.scenario.tracking.log_len, self.scenario.tracking.log_spacing);
-        self.caps.fill(None);
-        self.dropped.fill(0);
-        self.actions.fill([0.0; 2]);
-        self.memory.goal_distance.fill(0.0);
-        self.memory.actions.fill([0.0; 2]);
-        self.measurements = self.new_measurements();
+impl Run {
+    /// The run's start: the model's initial state, no log, no actions, the random streams
+    /// of the scenario's seed.
+    fn start(model: &Model) -> Self {
+        let (n, seed, track) = (model.initial.x.len(), model.scenario.sim.seed, &model.scenario.tracking);
+        Self {
+            state: model.initial.clone(),
+            driver: model.initial_driver.clone(),
+            time: 0.0,
+            steps: 0,
+            track_log: TrackLog::new(track.log_len, track.log_spacing),
+            caps: vec![None; n],
+            actions: vec![[0.0; 2]; n],
+            memory: super::ControlMemory { goal_distance: vec![0.0; n - 1], actions: vec![[0.0; 2]; n - 1] },
+            random_rngs: streams(seed, 1, n),
+            sonar_rngs: streams(seed, 2, n),
+        }
+    }
+}
+
+impl Scratch {
+    /// Buffers sized for the model's team; nothing measured yet.
+    fn new(model: &Model) -> Self {
+        let n = model.initial.x.len();
+        Self {
+            force: vec![[0.0; 2]; n],
+            hp_velocity: vec![[0.0; 2]; n],
+            hp_x: model.initial.x.clone(),
+            hp_y: model.initial.y.clone(),
+            neighbours: Default::default(),
+            mutual: Default::default(),
+            bodies_grid: Default::default(),
+            contacts: Default::default(),
+            nearest_other_group: vec![f64::INFINITY; n],
+            dropped: vec![0; n],
+            repulsion: vec![[0.0; 2]; n],
+            readings: vec![f64::INFINITY; n * model.sonar.len().max(1)],
+            nearest: vec![f64::INFINITY; n],
+            clearance: vec![f64::INFINITY; n],
+        }
     }
 }
 

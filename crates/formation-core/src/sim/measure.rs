@@ -2,9 +2,9 @@
 
 use rayon::prelude::*;
 
-use super::Simulation;
 use super::neighbours::NeighbourGrid;
 use super::proximity::PairSearch;
+use super::{Model, Run, Simulation, State};
 use crate::metrics::{CONTACT_HYSTERESIS, CONTACT_SLACK, Metrics, OscillationMeter};
 use crate::vehicle;
 
@@ -79,23 +79,23 @@ impl Measurements {
         self.wall_time += s;
     }
 
-    pub fn report(&self, sim: &Simulation) -> Metrics {
-        let s = &sim.state;
+    pub fn report(&self, model: &Model, run: &Run) -> Metrics {
+        let s = &run.state;
         let n = s.x.len();
-        let first = sim.first_body();
+        let first = model.first_body();
         let (lx, ly) = (s.x[0], s.y[0]);
         let nf = n - 1;
-        let (err, links) = formation_error(sim);
-        let goal = sim.scenario.goal;
+        let (err, links) = formation_error(model, &run.state);
+        let goal = model.scenario.goal;
         let arrived = goal
             .filter(|_| nf > 0)
             .map(|g| (1..n).filter(|&i| (s.x[i] - g.center[0]).hypot(s.y[i] - g.center[1]) <= g.radius).count() as u64);
-        let trap = sim.scenario.metrics.trap_distance;
+        let trap = model.scenario.metrics.trap_distance;
         Metrics {
             n_robots: (n - first) as u64,
             n_followers: nf as u64,
-            steps: sim.steps,
-            sim_time_s: sim.time,
+            steps: run.steps,
+            sim_time_s: run.time,
             wall_time_s: self.wall_time,
             min_pair_distance_m: (n - first >= 2 && self.min_pair.is_finite()).then_some(self.min_pair),
             collisions: self.collisions,
@@ -107,16 +107,16 @@ impl Measurements {
             arrived_fraction: arrived.map(|a| a as f64 / nf as f64),
             trapped: (1..n).filter(|&i| (s.x[i] - lx).hypot(s.y[i] - ly) > trap).count() as u64,
             max_speed_mps: self.max_speed,
-            tracking_time_s: if nf > 0 { self.tracking_steps as f64 * sim.params.dt / nf as f64 } else { 0.0 },
+            tracking_time_s: if nf > 0 { self.tracking_steps as f64 * model.params.dt / nf as f64 } else { 0.0 },
             cap_switches: self.cap_switches,
             broken_links_max: self.broken_max,
-            min_intergroup_distance_m: (sim.topology.is_grouped() && self.min_intergroup.is_finite())
+            min_intergroup_distance_m: (model.topology.is_grouped() && self.min_intergroup.is_finite())
                 .then_some(self.min_intergroup),
             heading_rate_rms_radps: (self.turn_rate_samples > 0)
                 .then(|| (self.turn_rate_sq / self.turn_rate_samples as f64).sqrt()),
             // The steps fold the state at t before it moves: the tracks end with the current one.
             oscillation_index: {
-                let ends = self.oscillation.iter().zip(sim.hp_rows()).skip(1);
+                let ends = self.oscillation.iter().zip(run.state.hp_rows(&model.bodies)).skip(1);
                 let (l, ls) = ends.fold((0.0, 0.0), |(l, ls), (m, p)| {
                     let mut m = *m;
                     m.observe(p, self.oscillation_gain);
@@ -131,20 +131,20 @@ impl Measurements {
 impl Simulation {
     /// Measurements for the current state, as the run starts.
     pub(super) fn new_measurements(&self) -> Measurements {
-        let n = self.state.x.len();
+        let n = self.run.state.x.len();
         let mut t = Measurements::new(n, self.current_clearance());
-        let is_diff = |&i: &usize| self.bodies[i].kind == crate::scenario::RobotKind::Differential;
+        let is_diff = |&i: &usize| self.model.bodies[i].kind == crate::scenario::RobotKind::Differential;
         t.differential = (self.first_body()..n).filter(is_diff).map(|i| i as u32).collect();
-        t.hp_offset_max = self.bodies.iter().map(|b| b.l).fold(0.0, f64::max);
+        t.hp_offset_max = self.model.bodies.iter().map(|b| b.l).fold(0.0, f64::max);
         t.oscillation = self.hp_rows().map(OscillationMeter::new).collect();
-        t.oscillation_gain = OscillationMeter::gain(self.params.dt, self.scenario.metrics.oscillation_tau);
+        t.oscillation_gain = OscillationMeter::gain(self.model.params.dt, self.model.scenario.metrics.oscillation_tau);
         t
     }
 
     /// The smallest clearance (obstacle distance minus radius) of the current state.
     pub(super) fn current_clearance(&self) -> f64 {
-        (self.first_body()..self.state.x.len())
-            .map(|i| self.world.clearance([self.state.x[i], self.state.y[i]]) - self.radius[i])
+        (self.first_body()..self.run.state.x.len())
+            .map(|i| self.model.world.clearance([self.run.state.x[i], self.run.state.y[i]]) - self.model.radius[i])
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -155,14 +155,15 @@ impl Simulation {
     /// gives to the bit, so they are folded in parallel; the one sum of floats (the turn
     /// rates) runs over the differential robots in index order.
     pub(super) fn observe(&mut self, seen: f64) {
-        let n = self.state.x.len();
+        let n = self.run.state.x.len();
         let first = self.first_body();
         let t = &mut self.measurements;
-        let s = &self.state;
-        let r_max = self.radius.iter().copied().fold(0.0, f64::max);
-        let (caps, dropped, clearance, bodies) = (&self.caps, &self.dropped, &self.clearance, &self.bodies);
+        let s = &self.run.state;
+        let r_max = self.model.radius.iter().copied().fold(0.0, f64::max);
+        let (caps, dropped, clearance, bodies) =
+            (&self.run.caps, &self.scratch.dropped, &self.scratch.clearance, &self.model.bodies);
         let l_max = t.hp_offset_max;
-        let (nearest, other) = (&self.nearest, &self.nearest_other_group);
+        let (nearest, other) = (&self.scratch.nearest, &self.scratch.nearest_other_group);
         let gain = t.oscillation_gain;
         let tally = (first..n)
             .into_par_iter()
@@ -223,11 +224,11 @@ impl Simulation {
         t.candidates.clear();
         t.candidates.extend((1..n).filter(|&i| nearest[i] - bodies[i].l - l_max <= reach));
         // The pair search sorts its bins, so where the leader joins does not matter.
-        if !t.candidates.is_empty() && self.leader_is_body {
+        if !t.candidates.is_empty() && self.model.leader_is_body {
             t.candidates.push(0);
         }
         t.search.search(&t.candidates, &s.x, &s.y, reach);
-        t.update_contacts(&self.radius);
+        t.update_contacts(&self.model.radius);
     }
 }
 
@@ -305,9 +306,9 @@ impl Measurements {
 /// its cutoff), measured on the body centres. Candidates come from a neighbour grid when the
 /// links are short against the team's spread. Rows in parallel, each whole on one thread,
 /// then summed in index order: the same bits on any number of threads.
-fn formation_error(sim: &Simulation) -> (f64, u64) {
-    let (xs, ys) = (&sim.state.x, &sim.state.y);
-    let t = &*sim.topology;
+fn formation_error(model: &Model, state: &State) -> (f64, u64) {
+    let (xs, ys) = (&state.x, &state.y);
+    let t = &*model.topology;
     let n = xs.len();
     let followers = (n - 1) as u64;
     let mut grid = NeighbourGrid::default();

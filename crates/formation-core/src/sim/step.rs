@@ -48,29 +48,29 @@ impl Simulation {
     /// linearising `(F, τ)` of eq. 2.28 to (2.21). A virtual leader moves at `v_cmd`.
     pub fn step(&mut self) {
         let start = Instant::now();
-        let p = self.params;
-        let first = usize::from(!self.leader_is_body);
-        let v_cmd = self.driver.command([self.state.x[0], self.state.y[0]]);
+        let p = self.model.params;
+        let first = usize::from(!self.model.leader_is_body);
+        let v_cmd = self.run.driver.command([self.run.state.x[0], self.run.state.y[0]]);
         self.update_holonomic_points();
 
-        if self.scenario.control.mode != ControlMode::Apf {
+        if self.model.scenario.control.mode != ControlMode::Apf {
             self.remember_for_rewards();
         }
 
         // 1. Sensing: sonar repulsion and the clearance a metric may need, per body.
-        let sees_robots = self.sonar.sees_robots && !self.sonar.is_empty() && self.bind_bodies_for_sonar();
+        let sees_robots = self.model.sonar.sees_robots && !self.model.sonar.is_empty() && self.bind_bodies_for_sonar();
         {
             let (world, field, sonar, state, bodies) =
-                (&*self.world, &*self.field, &self.sonar, &self.state, &self.bodies);
-            let (radius, grid) = (&self.radius, sees_robots.then_some(&self.bodies_grid));
+                (&*self.model.world, &*self.model.field, &self.model.sonar, &self.run.state, &self.model.bodies);
+            let (radius, grid) = (&self.model.radius, sees_robots.then_some(&self.scratch.bodies_grid));
             let threshold = self.measurements.clearance_threshold();
             let stride = sonar.len().max(1);
-            let leader_body = self.leader_is_body;
-            self.repulsion[first..]
+            let leader_body = self.model.leader_is_body;
+            self.scratch.repulsion[first..]
                 .par_iter_mut()
-                .zip(self.readings[first * stride..].par_chunks_mut(stride))
-                .zip(self.clearance[first..].par_iter_mut())
-                .zip(self.sonar_rngs[first..].par_iter_mut())
+                .zip(self.scratch.readings[first * stride..].par_chunks_mut(stride))
+                .zip(self.scratch.clearance[first..].par_iter_mut())
+                .zip(self.run.sonar_rngs[first..].par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_TASK)
                 .for_each(|(k, (((rep, out), clr), rng))| {
@@ -114,63 +114,63 @@ impl Simulation {
 
         // 2. The control law of every follower, at its HP, with the leader link toward the
         //    leader or, while tracking, toward the current attraction point (3.3).
-        let track = self.scenario.tracking;
+        let track = self.model.scenario.tracking;
         if track.mode != TrackingMode::Off {
-            self.track_log.push([self.hp_x[0], self.hp_y[0]]);
+            self.run.track_log.push([self.scratch.hp_x[0], self.scratch.hp_y[0]]);
         }
         let use_grid = self.rebuild_neighbours();
         // A flat team with no link to break: each pair once (Newton III), over all pairs or
         // the grid's.
-        let t = &*self.topology;
+        let t = &*self.model.topology;
         let mutual = track.mode == TrackingMode::Off
             && t.is_flat()
-            && self.mutual.run(
-                &self.hp_x,
-                &self.hp_y,
-                use_grid.then_some(&self.neighbours),
+            && self.scratch.mutual.run(
+                &self.scratch.hp_x,
+                &self.scratch.hp_y,
+                use_grid.then_some(&self.scratch.neighbours),
                 &t.levels[0].vehicle,
-                self.scenario.sim.kernel,
+                self.model.scenario.sim.kernel,
             );
         {
-            let hv = &self.hp_velocity;
-            let xs: &[f64] = &self.hp_x;
-            let ys: &[f64] = &self.hp_y;
-            let topology = &*self.topology;
+            let hv = &self.scratch.hp_velocity;
+            let xs: &[f64] = &self.scratch.hp_x;
+            let ys: &[f64] = &self.scratch.hp_y;
+            let topology = &*self.model.topology;
             let inputs = PairInputs {
                 xs,
                 ys,
                 topology,
-                leader_is_body: self.leader_is_body,
-                grid: use_grid.then_some(&self.neighbours),
-                mutual: mutual.then_some(&self.mutual),
-                kernel: self.scenario.sim.kernel,
+                leader_is_body: self.model.leader_is_body,
+                grid: use_grid.then_some(&self.scratch.neighbours),
+                mutual: mutual.then_some(&self.scratch.mutual),
+                kernel: self.model.scenario.sim.kernel,
                 bounds: SquaredBounds::new(&topology.levels[0].vehicle),
             };
             let law = FollowerLaw {
                 inputs,
                 track,
                 params: p,
-                repulsion: &self.repulsion,
-                bodies: &self.bodies,
-                heading: &self.state.heading,
+                repulsion: &self.scratch.repulsion,
+                bodies: &self.model.bodies,
+                heading: &self.run.state.heading,
                 hv,
-                grid: &self.world.grid,
-                field: &self.field,
-                log: &self.track_log,
-                nav: self.navigation.as_deref(),
-                centres: [&self.state.x, &self.state.y],
-                radius: &self.radius,
+                grid: &self.model.world.grid,
+                field: &self.model.field,
+                log: &self.run.track_log,
+                nav: self.model.navigation.as_deref(),
+                centres: [&self.run.state.x, &self.run.state.y],
+                radius: &self.model.radius,
                 first,
-                control: self.scenario.control.mode,
-                actions: &self.actions,
+                control: self.model.scenario.control.mode,
+                actions: &self.run.actions,
             };
-            self.force[1..]
+            self.scratch.force[1..]
                 .par_iter_mut()
-                .zip(self.nearest[1..].par_iter_mut())
-                .zip(self.nearest_other_group[1..].par_iter_mut())
-                .zip(self.random_rngs[1..].par_iter_mut())
-                .zip(self.caps[1..].par_iter_mut())
-                .zip(self.dropped[1..].par_iter_mut())
+                .zip(self.scratch.nearest[1..].par_iter_mut())
+                .zip(self.scratch.nearest_other_group[1..].par_iter_mut())
+                .zip(self.run.random_rngs[1..].par_iter_mut())
+                .zip(self.run.caps[1..].par_iter_mut())
+                .zip(self.scratch.dropped[1..].par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_TASK)
                 .for_each(|(k, (((((f, near), other), rng), cap), dropped))| {
@@ -179,23 +179,23 @@ impl Simulation {
                         (out.force, out.sum.nearest, out.sum.nearest_other_group, out.sum.dropped);
                 });
         }
-        if self.leader_is_body {
-            let (rep, hv) = (self.repulsion[0], self.hp_velocity[0]);
-            let lat = vehicle::lateral_damping(&self.bodies[0], self.state.heading[0], hv);
+        if self.model.leader_is_body {
+            let (rep, hv) = (self.scratch.repulsion[0], self.scratch.hp_velocity[0]);
+            let lat = vehicle::lateral_damping(&self.model.bodies[0], self.run.state.heading[0], hv);
             let u = [p.kappa * (v_cmd[0] - hv[0]) + rep[0] + lat[0], p.kappa * (v_cmd[1] - hv[1]) + rep[1] + lat[1]];
-            self.force[0] = saturate(u, p.f_max);
+            self.scratch.force[0] = saturate(u, p.f_max);
         }
 
         // 3. Metrics read the state at t, before it moves.
         self.observe(if use_grid { self.neighbour_reach() } else { f64::INFINITY });
 
         // 4. Integration, each robot on its own (in parallel: no robot reads another's).
-        let resolve = self.scenario.physics.contacts == ContactModel::Resolve;
+        let resolve = self.model.scenario.physics.contacts == ContactModel::Resolve;
         if resolve {
-            self.contacts.remember(&self.state);
+            self.scratch.contacts.remember(&self.run.state);
         }
-        let s = &mut self.state;
-        let (bodies, force, virtual_leader) = (&self.bodies, &self.force, !self.leader_is_body);
+        let s = &mut self.run.state;
+        let (bodies, force, virtual_leader) = (&self.model.bodies, &self.scratch.force, !self.model.leader_is_body);
         (&mut s.x, &mut s.y, &mut s.vx, &mut s.vy, &mut s.heading, &mut s.speed, &mut s.omega)
             .into_par_iter()
             .enumerate()
@@ -227,19 +227,19 @@ impl Simulation {
         // 5. Contacts: bodies held out of obstacles and apart.
         if resolve {
             let scene = contact::Scene {
-                bodies: &self.bodies,
-                radius: &self.radius,
-                grid: &self.world.grid,
-                field: &self.field,
-                nearest: &self.nearest,
+                bodies: &self.model.bodies,
+                radius: &self.model.radius,
+                grid: &self.model.world.grid,
+                field: &self.model.field,
+                nearest: &self.scratch.nearest,
                 seen: if use_grid { self.neighbour_reach() } else { f64::INFINITY },
                 first,
                 v_max: p.v_max,
             };
-            self.contacts.resolve(&mut self.state, &scene);
+            self.scratch.contacts.resolve(&mut self.run.state, &scene);
         }
-        self.steps += 1;
-        self.time = self.steps as f64 * p.dt;
+        self.run.steps += 1;
+        self.run.time = self.run.steps as f64 * p.dt;
         self.measurements.add_wall_time(start.elapsed().as_secs_f64());
     }
 }
@@ -276,49 +276,49 @@ impl Simulation {
         const GRID_OVERHEAD: u64 = 16;
         /// Below this many followers all pairs always win.
         const MIN_GRID: usize = 64;
-        let mode = self.scenario.sim.neighbours;
-        let followers = self.state.x.len() - 1;
+        let mode = self.model.scenario.sim.neighbours;
+        let followers = self.run.state.x.len() - 1;
         if mode == NeighbourSearch::AllPairs || (mode == NeighbourSearch::Auto && followers < MIN_GRID) {
             return false;
         }
-        let t = &*self.topology;
+        let t = &*self.model.topology;
         let reach = self.neighbour_reach();
-        if !self.neighbours.rebuild(&self.hp_x, &self.hp_y, &t.lanes(), reach) {
+        if !self.scratch.neighbours.rebuild(&self.scratch.hp_x, &self.scratch.hp_y, &t.lanes(), reach) {
             return false;
         }
         let f = followers as u64;
-        mode == NeighbourSearch::Grid || self.neighbours.candidates() + GRID_OVERHEAD * f < f * f
+        mode == NeighbourSearch::Grid || self.scratch.neighbours.candidates() + GRID_OVERHEAD * f < f * f
     }
 
     /// The goal distances and actions of this step, for its rewards.
     fn remember_for_rewards(&mut self) {
-        let goal = self.scenario.goal.map(|g| g.center);
-        let m = &mut self.memory;
+        let goal = self.model.scenario.goal.map(|g| g.center);
+        let m = &mut self.run.memory;
         for (k, d) in m.goal_distance.iter_mut().enumerate() {
             let i = k + 1;
-            *d = goal.map_or(0.0, |g| (g[0] - self.hp_x[i]).hypot(g[1] - self.hp_y[i]));
+            *d = goal.map_or(0.0, |g| (g[0] - self.scratch.hp_x[i]).hypot(g[1] - self.scratch.hp_y[i]));
         }
-        m.actions.copy_from_slice(&self.actions[1..]);
+        m.actions.copy_from_slice(&self.run.actions[1..]);
     }
 
     /// Bins the followers' centres for the sonar's view of teammates, in cells one sonar
     /// reach (range, a radius each side) wide; false when it cannot (fewer than two rows).
     fn bind_bodies_for_sonar(&mut self) -> bool {
-        let r_max = self.radius.iter().copied().fold(0.0, f64::max);
-        let reach = self.sonar.range + 2.0 * r_max;
-        self.bodies_grid.rebuild(&self.state.x, &self.state.y, &[], reach)
+        let r_max = self.model.radius.iter().copied().fold(0.0, f64::max);
+        let reach = self.model.sonar.range + 2.0 * r_max;
+        self.scratch.bodies_grid.rebuild(&self.run.state.x, &self.run.state.y, &[], reach)
     }
 
     /// The neighbour grid's reach: the links' and the contacts' (every pair that can touch).
     fn neighbour_reach(&self) -> f64 {
-        self.topology.vehicle_reach().max(self.contact_reach + CONTACT_HYSTERESIS)
+        self.model.topology.vehicle_reach().max(self.model.contact_reach + CONTACT_HYSTERESIS)
     }
 
     /// HP positions and velocities of the state at t (2.23, 2.24); also the columns the
     /// pair pass reads.
     fn update_holonomic_points(&mut self) {
-        let (s, bodies) = (&self.state, &self.bodies);
-        (&mut self.hp_velocity, &mut self.hp_x, &mut self.hp_y)
+        let (s, bodies) = (&self.run.state, &self.model.bodies);
+        (&mut self.scratch.hp_velocity, &mut self.scratch.hp_x, &mut self.scratch.hp_y)
             .into_par_iter()
             .enumerate()
             .with_min_len(INTEGRATE_TASK)

@@ -244,7 +244,8 @@ fn map_rectangles_cover_exactly_the_occupied_cells() {
         })
         .collect();
     let m = Map { width: w, height: h, resolution: 1.0, origin: [0.0, 0.0], cells };
-    let r = Renderer::new(&m, &Frame { layers: Layers::parse("grid,legend").unwrap(), ..Frame::with_width(37 * 20 + 80) });
+    let r =
+        Renderer::new(&m, &Frame { layers: Layers::parse("grid,legend").unwrap(), ..Frame::with_width(37 * 20 + 80) });
     let empty = Scene { followers: vec![], links: vec![], leader_is_body: false, ..scene() };
     let img = r.draw(&empty, &Tracks::default());
     for cy in 0..h {
