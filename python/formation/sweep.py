@@ -83,16 +83,6 @@ def _values(key: str, values: Any) -> list[Any]:
     return out
 
 
-def _has_key(table: Mapping[str, Any], key: str) -> bool:
-    """Whether dotted ``key`` exists in ``table``, every segment but the last a table."""
-    cur: Any = table
-    for part in key.split("."):
-        if not isinstance(cur, Mapping) or part not in cur:
-            return False
-        cur = cur[part]
-    return True
-
-
 def _check_key(path: str, key: str, first: Any, fixed: dict[str, Any]) -> None:
     """Checks a key the effective scenario does not show (optional tables) by loading the
     scenario with it: unknown when the error is about one of the key's own segments."""
@@ -200,9 +190,8 @@ def sweep(
 
     # Bad input before any run: the scenario as given must load, every key must exist.
     base = Simulation.from_file(path, overrides=fixed or None)
-    effective = tomllib.loads(base.scenario_toml())
     for key, values in axes.items():
-        if not _has_key(effective, key):
+        if not base.has_key(key):
             _check_key(path, key, values[0], fixed)
         _check_values(path, key, values, fixed)
     base_seed = base.seed

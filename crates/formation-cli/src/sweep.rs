@@ -178,10 +178,8 @@ fn plan(args: &SweepArgs) -> Result<Plan, Failure> {
     // Every dotted key must name a scenario key. Most are in the effective scenario (every
     // default filled in); optional tables (`[goal]`, a bump) are not, so those are checked
     // by loading the scenario with the key set.
-    let effective: toml::Table = toml::from_str(&base.to_toml())
-        .map_err(|e| Failure::Other(anyhow::anyhow!("internal error: the effective scenario does not parse: {e}")))?;
     for axis in &axes {
-        if !has_key(&effective, &axis.key) {
+        if !base.has_key(&axis.key) {
             check_key(&args.scenario, axis)?;
         }
         check_values(&args.scenario, &fixed, axis)?;
@@ -297,20 +295,6 @@ fn toml_value(text: &str) -> toml::Value {
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(text.to_string()))
-}
-
-/// Whether the dotted `key` exists in `table`, every segment but the last a table.
-fn has_key(table: &toml::Table, key: &str) -> bool {
-    let mut cur = table;
-    let mut parts = key.split('.').peekable();
-    while let Some(part) = parts.next() {
-        match (cur.get(part), parts.peek()) {
-            (Some(_), None) => return true,
-            (Some(toml::Value::Table(t)), Some(_)) => cur = t,
-            _ => return false,
-        }
-    }
-    false
 }
 
 /// Checks a key the effective scenario does not show by loading the scenario with the key
@@ -573,16 +557,5 @@ mod tests {
         assert_eq!(Cell::Value(&c).json(), serde_json::json!(2.0));
         assert_eq!(Cell::Metric(MetricValue::Float(0.1 + 0.2)).text(), "0.30000000000000004");
         assert_eq!(csv_field("a,\"b\""), "\"a,\"\"b\"\"\"");
-    }
-
-    #[test]
-    fn key_paths_are_found_in_tables() {
-        let t: toml::Table = toml::from_str("[sim]\ndt = 0.01\n[links.vehicle]\nxi = 1.0\n").unwrap();
-        assert!(has_key(&t, "sim.dt"));
-        assert!(has_key(&t, "links.vehicle.xi"));
-        assert!(has_key(&t, "links.vehicle"));
-        assert!(!has_key(&t, "sim.dtt"));
-        assert!(!has_key(&t, "sim.dt.x"));
-        assert!(!has_key(&t, "goal.radius"));
     }
 }

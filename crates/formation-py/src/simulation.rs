@@ -331,6 +331,13 @@ impl PySimulation {
         Ok(d)
     }
 
+    /// Whether the effective scenario (every default filled in) shows the dotted `key`
+    /// (`"links.vehicle.xi"`). An absent optional table's keys (`goal.radius` without a
+    /// goal) are not shown; loading with such a key set tells whether it is one.
+    fn has_key(&self, key: &str) -> bool {
+        self.inner.scenario().has_key(key)
+    }
+
     /// The effective scenario as TOML text, every default filled in.
     fn scenario_toml(&self) -> String {
         self.inner.scenario().to_toml()

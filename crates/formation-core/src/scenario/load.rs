@@ -72,6 +72,24 @@ impl Scenario {
         // Every field is plain data, so serialisation cannot fail.
         toml::to_string(self).unwrap_or_default()
     }
+
+    /// Whether the effective scenario (every default filled in) shows the dotted `key`, every
+    /// segment but the last a table. Keys of optional tables that are absent (`goal.radius`
+    /// without a `[goal]`, a bump) are keys of the format all the same: loading the scenario
+    /// with such a key set tells (an [`ScenarioError::UnknownKey`] or not).
+    pub fn has_key(&self, key: &str) -> bool {
+        let Ok(table) = toml::Table::try_from(self) else { return false };
+        let mut cur = &table;
+        let mut parts = key.split('.').peekable();
+        while let Some(part) = parts.next() {
+            match (cur.get(part), parts.peek()) {
+                (Some(_), None) => return true,
+                (Some(toml::Value::Table(t)), Some(_)) => cur = t,
+                _ => return false,
+            }
+        }
+        false
+    }
 }
 
 /// Sets dotted `key` (e.g. `links.vehicle.xi`) in `table` to `value`, parsed as a TOML value
@@ -152,6 +170,17 @@ mod tests {
     fn parse(text: &str, overrides: &[(&str, &str)]) -> Result<Scenario, ScenarioError> {
         let o: Vec<_> = overrides.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
         Scenario::from_toml(text, "s.toml", Path::new("."), &o)
+    }
+
+    #[test]
+    fn the_effective_scenario_shows_its_keys() {
+        let s = parse("[world]\nmap = \"a.png\"\n[sim]\ndt = 0.02\n", &[]).unwrap();
+        for key in ["sim.dt", "links.vehicle.xi", "links.vehicle", "robots.radius"] {
+            assert!(s.has_key(key), "{key}");
+        }
+        for key in ["sim.dtt", "sim.dt.x", "goal.radius", "", "sim."] {
+            assert!(!s.has_key(key), "{key}");
+        }
     }
 
     #[test]
