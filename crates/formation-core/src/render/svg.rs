@@ -56,19 +56,29 @@ fn paint(item: &Item) -> String {
     s
 }
 
+fn finite(p: &Px) -> bool {
+    p[0].is_finite() && p[1].is_finite()
+}
+
+/// Writes `item`; points that are not finite (a diverged run) are left out, as the
+/// rasteriser leaves them.
 fn element(out: &mut String, item: &Item) {
     let p = paint(item);
     let _ = match &item.shape {
+        Shape::Circle(c, r) if !(finite(c) && r.is_finite()) => Ok(()),
         Shape::Rect([x, y, w, h]) => {
             writeln!(out, "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"{p}/>", num(*x), num(*y), num(*w), num(*h))
         }
         Shape::Circle(c, r) => {
             writeln!(out, "<circle cx=\"{}\" cy=\"{}\" r=\"{}\"{p}/>", num(c[0]), num(c[1]), num(*r))
         }
-        Shape::Polyline(pts) => writeln!(out, "<polyline points=\"{}\"{p}/>", points(pts)),
+        Shape::Polyline(pts) => {
+            let pts: Vec<Px> = pts.iter().copied().filter(finite).collect();
+            writeln!(out, "<polyline points=\"{}\"{p}/>", points(&pts))
+        }
         Shape::Segments(segs) => {
             let mut d = String::with_capacity(segs.len() * 24);
-            for [a, b] in segs {
+            for [a, b] in segs.iter().filter(|[a, b]| finite(a) && finite(b)) {
                 let _ = write!(d, "M{} {}L{} {}", num(a[0]), num(a[1]), num(b[0]), num(b[1]));
             }
             writeln!(out, "<path d=\"{d}\"{p}/>")
@@ -146,6 +156,17 @@ mod tests {
         assert!(svg.contains(">a &lt; b &amp; ξ</text>"));
         assert_eq!(svg.matches("<g clip-path").count(), 1);
         assert_eq!(svg.matches("</g>").count(), 1);
+        // A diverged robot (NaN) is left out, not written as "NaN".
+        let lost = [
+            Item::filled(Shape::Circle([f32::NAN, 1.0], 3.0), [0, 0, 0], "follower"),
+            Item::stroked(
+                Shape::Segments(vec![[[0.0, 0.0], [f32::INFINITY, 1.0]]]),
+                Pen::solid([0, 0, 0], 1.0),
+                "link",
+            ),
+        ];
+        let svg = write(&d, &lost);
+        assert!(!svg.contains("NaN") && !svg.contains("inf") && !svg.contains("<circle"), "{svg}");
         assert_eq!(num(0.004), "0");
         assert_eq!(num(-2.5), "-2.5");
     }
