@@ -8,8 +8,9 @@
 
 use rayon::prelude::*;
 
-/// Entries of the binned candidates a rayon task takes (fixed: see the module doc).
-const CHUNK: usize = 4096;
+/// Entries of the binned candidates a rayon task takes (fixed: see the module doc). Small
+/// enough that a crowded team of a thousand, every robot a candidate, splits across threads.
+const CHUNK: usize = 256;
 
 /// Keys a list must have before it is sorted on the rayon pool: a parallel sort hands its
 /// work to the pool as soon as it splits, which for a short list costs more than it saves.
@@ -118,7 +119,8 @@ mod tests {
     #[test]
     fn the_search_in_pieces_matches_all_pairs_on_any_thread_count() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
-        let n = 3 * CHUNK;
+        let n = 12_288;
+        assert!(n / 2 > 3 * CHUNK, "several pieces");
         let x: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
         let y: Vec<f64> = (0..n).map(|_| rng.random_range(-25.0..25.0)).collect();
         // Every other robot a candidate, in a scrambled order.
