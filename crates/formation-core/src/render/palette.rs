@@ -52,7 +52,7 @@ pub const SONAR: [u8; 3] = [86, 180, 233];
 pub const PATH: [u8; 3] = [150, 150, 150];
 /// The goal disc's outline (Okabe–Ito yellow is too faint on white: a dark yellow).
 pub const GOAL: [u8; 3] = [180, 160, 20];
-/// Text, ticks and the scale bar.
+/// Text and tick labels.
 pub const TEXT: [u8; 3] = [30, 30, 30];
 /// The figure's background around the axes.
 pub const PANEL: [u8; 3] = [255, 255, 255];
