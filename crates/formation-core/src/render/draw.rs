@@ -8,6 +8,12 @@ pub(crate) type Rgb = [u8; 3];
 /// A point (px).
 pub(crate) type Px = [f32; 2];
 
+/// Whether a point can be drawn: a diverged run's NaN or infinite points are left out, by
+/// the SVG writer and the rasteriser alike.
+pub(crate) fn finite(p: &Px) -> bool {
+    p[0].is_finite() && p[1].is_finite()
+}
+
 /// How a shape's outline is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Pen {

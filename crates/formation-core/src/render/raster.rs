@@ -7,7 +7,7 @@ use tiny_skia::{
     FillRule, LineCap, LineJoin, Mask, Paint, Path, PathBuilder, Pixmap, Rect, Stroke, StrokeDash, Transform,
 };
 
-use super::draw::{Anchor, Drawing, Item, Pen, Px, Shape};
+use super::draw::{Anchor, Drawing, Item, Pen, Shape, finite};
 use super::font::{Sink, font};
 
 /// A bitmap being drawn, with the mask of the axes.
@@ -80,10 +80,6 @@ fn stroke(pen: &Pen, shape: &Shape) -> Stroke {
         dash: pen.dash.and_then(|[on, off]| StrokeDash::new(vec![on, off], 0.0)),
         ..Stroke::default()
     }
-}
-
-fn finite(p: &Px) -> bool {
-    p[0].is_finite() && p[1].is_finite()
 }
 
 /// The shape's path (`None` when it has no area or length, or a coordinate is not finite).

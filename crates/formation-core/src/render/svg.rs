@@ -4,7 +4,7 @@
 
 use std::fmt::Write;
 
-use super::draw::{Anchor, Drawing, Item, Pen, Px, Shape};
+use super::draw::{Anchor, Drawing, Item, Pen, Px, Shape, finite};
 use super::font::FAMILY;
 use super::palette::hex;
 
@@ -54,10 +54,6 @@ fn paint(item: &Item) -> String {
         s.push_str(" shape-rendering=\"crispEdges\"");
     }
     s
-}
-
-fn finite(p: &Px) -> bool {
-    p[0].is_finite() && p[1].is_finite()
 }
 
 /// Writes `item`; points that are not finite (a diverged run) are left out, as the
