@@ -46,7 +46,20 @@ impl Simulation {
     /// `κ (v_cmd − q̇_L) + F_rep,L`. Holonomic robots integrate `q̈ = c` by semi-implicit
     /// Euler (`v ← sat(v + c dt, v_max)`, `q ← q + v dt`); differential ones apply the
     /// linearising `(F, τ)` of eq. 2.28 to (2.21). A virtual leader moves at `v_cmd`.
+    ///
+    /// Called from outside rayon's pool (a CLI's or Python's own thread), the step moves onto
+    /// the pool once, so that its parallel passes split by work stealing among the workers
+    /// instead of each handing itself to the pool and putting the caller to sleep until done.
     pub fn step(&mut self) {
+        if rayon::current_thread_index().is_some() {
+            self.step_on_pool();
+        } else {
+            rayon::scope(|_| self.step_on_pool());
+        }
+    }
+
+    /// [`Self::step`], on a thread of the pool.
+    fn step_on_pool(&mut self) {
         let start = Instant::now();
         let p = self.model.params;
         let first = usize::from(!self.model.leader_is_body);
