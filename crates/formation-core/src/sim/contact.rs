@@ -24,13 +24,17 @@
 //! Only bodies that can touch are visited: pairs among the robots whose nearest distance
 //! (measured by the pair pass at t) less this step's motion is within contact reach, and
 //! obstacle checks for the bodies whose distance field bound is within their radius, so a
-//! step without contact costs two passes over the robots. Every sum runs in an order that
-//! depends only on the state: the same bits on any number of threads.
+//! step without contact costs two passes over the robots. The pairs are searched once a
+//! step, out to the contact reach and a skin beyond it, and every sweep and the velocity pass
+//! measure those pairs again; a search is redone only once a candidate has moved half the
+//! skin since (a Verlet list), so every pair within reach is always among them and the passes
+//! see exactly the pairs a search of their own would give, in the same order. Every sum runs
+//! in an order that depends only on the state: the same bits on any number of threads.
 
 use rayon::prelude::*;
 
 use super::State;
-use super::proximity::PairSearch;
+use super::proximity::{Near, PairSearch};
 use super::step::saturate;
 use crate::scenario::RobotKind;
 use crate::vehicle::Body;
@@ -53,6 +57,10 @@ const TOUCHING: f64 = 1e-7;
 
 /// Robots a rayon task of the per-robot passes takes at least.
 const TASK: usize = 4096;
+
+/// The pair list's skin, as a share of the contact reach: pairs up to `(1 + SKIN)·reach`
+/// apart are kept, good while no candidate has moved `SKIN·reach / 2`.
+const SKIN: f64 = 0.25;
 
 /// What the contact pass reads besides the state.
 #[derive(Debug, Clone, Copy)]
@@ -81,6 +89,14 @@ pub(crate) struct Contacts {
     pair_candidates: Vec<usize>,
     wall_candidates: Vec<usize>,
     search: PairSearch,
+    /// The candidates' centres at the last search (empty: none this step).
+    searched_at: Vec<[f64; 2]>,
+    /// Searches every sweep, as without the list (for the tests).
+    #[cfg(test)]
+    search_every_sweep: bool,
+    /// Searches made (for the tests).
+    #[cfg(test)]
+    searches: u64,
     push: Vec<[f64; 2]>,
     /// The team's largest radius and HP offset, fixed for a simulation.
     extent: Option<(f64, f64)>,
@@ -146,6 +162,7 @@ impl Contacts {
             return;
         }
         self.push.resize(n, [0.0; 2]);
+        self.searched_at.clear();
         for _ in 0..SWEEPS {
             let deepest = self.push_apart(s, scene, 2.0 * r_max).max(self.push_out(s, scene));
             if deepest <= DONE {
@@ -156,21 +173,40 @@ impl Contacts {
         self.stop_approaching(s, scene, 2.0 * r_max);
     }
 
+    /// Searches the candidates' pairs out to `reach` and the skin, unless the last search of
+    /// this step holds them still: no candidate has moved half the skin since.
+    fn refresh_pairs(&mut self, s: &State, reach: f64) {
+        let half_skin2 = (0.5 * SKIN * reach).powi(2);
+        let moved = |(&i, p): (&usize, &[f64; 2])| (s.x[i] - p[0]).powi(2) + (s.y[i] - p[1]).powi(2) > half_skin2;
+        let held = !self.searched_at.is_empty() && !self.pair_candidates.iter().zip(&self.searched_at).any(moved);
+        #[cfg(test)]
+        let held = held && !self.search_every_sweep;
+        if !held {
+            #[cfg(test)]
+            {
+                self.searches += 1;
+            }
+            self.search.search(&self.pair_candidates, &s.x, &s.y, (1.0 + SKIN) * reach);
+            self.searched_at.clear();
+            self.searched_at.extend(self.pair_candidates.iter().map(|&i| [s.x[i], s.y[i]]));
+        }
+    }
+
     /// One sweep over the overlapping pairs (all pushes from the same positions, applied
     /// together); returns the deepest overlap found.
     fn push_apart(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) -> f64 {
         let (bodies, radius) = (scene.bodies, scene.radius);
         let mut deepest: f64 = 0.0;
-        let found = self.search.search(&self.pair_candidates, &s.x, &s.y, reach);
+        self.refresh_pairs(s, reach);
         let mut any = false;
-        for p in found {
-            let (a, b) = (p.a as usize, p.b as usize);
-            let depth = radius[a] + radius[b] - p.d;
-            if depth <= DONE {
+        for p in &self.search.found {
+            let (a, b, d) = measured(p, s);
+            let depth = radius[a] + radius[b] - d;
+            if d > reach || depth <= DONE {
                 continue;
             }
             deepest = deepest.max(depth);
-            let nrm = normal(s, a, b, p.d);
+            let nrm = normal(s, a, b, d);
             let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
             let (wa, wb) = (mb / (ma + mb), ma / (ma + mb));
             self.push[a][0] -= wa * depth * nrm[0];
@@ -257,12 +293,13 @@ impl Contacts {
     fn stop_approaching(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) {
         let (bodies, radius) = (scene.bodies, scene.radius);
         let mut touched = Vec::new();
-        for p in self.search.search(&self.pair_candidates, &s.x, &s.y, reach) {
-            let (a, b) = (p.a as usize, p.b as usize);
-            if p.d > radius[a] + radius[b] + TOUCHING {
+        self.refresh_pairs(s, reach);
+        for p in &self.search.found {
+            let (a, b, d) = measured(p, s);
+            if d > reach || d > radius[a] + radius[b] + TOUCHING {
                 continue;
             }
-            let nrm = normal(s, a, b, p.d);
+            let nrm = normal(s, a, b, d);
             let w = (s.vx[b] - s.vx[a]) * nrm[0] + (s.vy[b] - s.vy[a]) * nrm[1];
             if w < 0.0 {
                 let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
@@ -300,9 +337,43 @@ impl Contacts {
     }
 }
 
+/// Pair `p`'s rows and the distance of their centres now, measured as the search measures
+/// it (rows a < b).
+#[inline]
+fn measured(p: &Near, s: &State) -> (usize, usize, f64) {
+    let (a, b) = (p.a as usize, p.b as usize);
+    let (dx, dy) = (s.x[b] - s.x[a], s.y[b] - s.y[a]);
+    (a, b, (dx * dx + dy * dy).sqrt())
+}
+
 /// The unit normal from body a's centre to body b's, `d` apart; coincident centres use the
 /// fixed direction (1, 0), so that they still part.
 #[inline]
 fn normal(s: &State, a: usize, b: usize, d: f64) -> [f64; 2] {
     if d > 0.0 { [(s.x[b] - s.x[a]) / d, (s.y[b] - s.y[a]) / d] } else { [1.0, 0.0] }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    /// The pair list gives the bits a search every sweep gives, on a crowd packed tighter than
+    /// its bodies (d0 below the diameter), so that sweeps push and candidates move; and it
+    /// searches less.
+    #[test]
+    fn the_pair_list_resolves_as_a_search_every_sweep() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test07a.toml");
+        let run = |every_sweep: bool| {
+            let over =
+                [("links.vehicle.d0", "0.45"), ("physics.contacts", "\"resolve\"")].map(|(k, v)| (k.into(), v.into()));
+            let mut sim = crate::load(&path, &over).expect("test07a loads");
+            sim.scratch.contacts.search_every_sweep = every_sweep;
+            sim.run(300);
+            assert!(sim.metrics().collisions > 0, "the crowd touches");
+            ((sim.positions(), sim.velocities(), sim.headings()), sim.scratch.contacts.searches)
+        };
+        let ((listed, searches), (every, every_searches)) = (run(false), run(true));
+        assert_eq!(listed, every);
+        assert!(searches < every_searches, "{searches} searches with the list, {every_searches} without");
+    }
 }
