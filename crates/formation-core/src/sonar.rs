@@ -109,8 +109,10 @@ impl SonarParams {
                 let u = if single { dir } else { [(axis + off).cos(), (axis + off).sin()] };
                 let origin = [p[0] + radius * u[0], p[1] + radius * u[1]];
                 let max = hit.unwrap_or(self.range);
-                let wall = raycast::cast(self.caster, &world.grid, &world.shapes, origin, u, max);
+                // Teammates first (analytic): the map's cast then stops at the nearest of them,
+                // which leaves the least of the two as it was.
                 let body = robots.iter().filter_map(|c| ray_disc(origin, u, *c)).filter(|&t| t <= max).reduce(f64::min);
+                let wall = raycast::cast(self.caster, &world.grid, &world.shapes, origin, u, body.unwrap_or(max));
                 if let Some(d) = [wall, body].into_iter().flatten().reduce(f64::min) {
                     hit = Some(hit.map_or(d, |h| h.min(d)));
                 }
@@ -203,6 +205,16 @@ mod tests {
         assert!((out[0] - 1.75).abs() < 1e-12, "{out:?}");
         sonar.sense(&world, [5.0, 5.0], None, 0.25, &[[5.3, 5.0, 0.3]], rep, &mut rng, &mut out);
         assert_eq!(out[0], 0.0);
+        // With a wall face at x = 7: a teammate before it is read, one behind it is not.
+        let mut g = OccupancyGrid::empty(100, 100, 0.1, [0.0, 0.0]);
+        for cy in 0..100 {
+            g.set_occupied(70, cy, true);
+        }
+        let world = World::from_grid(g, vec![]);
+        sonar.sense(&world, [5.0, 5.0], None, 0.25, &[[6.5, 5.0, 0.3]], rep, &mut rng, &mut out);
+        assert!((out[0] - 0.95).abs() < 1e-12, "{out:?}");
+        sonar.sense(&world, [5.0, 5.0], None, 0.25, &[[7.5, 5.0, 0.3]], rep, &mut rng, &mut out);
+        assert!((out[0] - 1.75).abs() < 1e-12, "{out:?}");
     }
 
     /// A one-cell obstacle between two bearings is missed by single rays and seen by beams
