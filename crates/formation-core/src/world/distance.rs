@@ -17,10 +17,8 @@ impl DistanceField {
     /// Builds the field in O(cells).
     pub fn new(grid: &OccupancyGrid) -> Self {
         let (w, h, res) = (grid.width(), grid.height(), grid.resolution());
-        let dist = squared_distance_transform(w, h, grid.cells())
-            .into_iter()
-            .map(|d2| d2.map_or(f32::INFINITY, |d2| (d2.sqrt() * res) as f32))
-            .collect();
+        let dist =
+            squared_distance_transform(w, h, grid.cells()).into_iter().map(|d2| (d2.sqrt() * res) as f32).collect();
         Self { width: w, height: h, dist }
     }
 
@@ -54,8 +52,9 @@ impl DistanceField {
 }
 
 /// Squared distances (in cells²) from each cell centre to the nearest `occupied` cell centre,
-/// `None` when no cell is occupied; exact (Felzenszwalb & Huttenlocher, 2012).
-pub(crate) fn squared_distance_transform(width: usize, height: usize, occupied: &[bool]) -> Vec<Option<f64>> {
+/// infinite when no cell is occupied; exact (Felzenszwalb & Huttenlocher, 2012). In one
+/// buffer of a float a cell, transformed in place (a map of 10⁸ cells takes 0.8 GB here).
+pub(crate) fn squared_distance_transform(width: usize, height: usize, occupied: &[bool]) -> Vec<f64> {
     // A finite stand-in for infinity, above any real squared distance in the grid.
     let far = 2.0 * ((width * width + height * height) as f64) + 1.0;
     let n = width.max(height);
@@ -80,7 +79,12 @@ pub(crate) fn squared_distance_transform(width: usize, height: usize, occupied: 
         lower_envelope(&f[..width], &mut d[..width], &mut v, &mut z);
         row.copy_from_slice(&d[..width]);
     }
-    cols.into_iter().map(|d2| (d2 < far).then_some(d2)).collect()
+    for d2 in &mut cols {
+        if *d2 >= far {
+            *d2 = f64::INFINITY;
+        }
+    }
+    cols
 }
 
 /// One-dimensional squared distance transform: `d[q] = min_p (q − p)² + f[p]`.
@@ -131,7 +135,7 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The squared transform is exact in cells², and `None` everywhere without obstacles.
+    /// The squared transform is exact in cells², and infinite everywhere without obstacles.
     #[test]
     fn squared_transform_is_exact() {
         let mut g = OccupancyGrid::empty(37, 23, 0.5, [0.0, 0.0]);
@@ -142,12 +146,12 @@ mod tests {
         let d = squared_distance_transform(g.width(), g.height(), g.cells());
         for y in 0..g.height() as i64 {
             for x in 0..g.width() as i64 {
-                let mut best: Option<f64> = None;
+                let mut best = f64::INFINITY;
                 for oy in 0..g.height() as i64 {
                     for ox in 0..g.width() as i64 {
                         if g.is_occupied(ox, oy) {
                             let d2 = ((x - ox).pow(2) + (y - oy).pow(2)) as f64;
-                            best = Some(best.map_or(d2, |b| b.min(d2)));
+                            best = best.min(d2);
                         }
                     }
                 }
@@ -155,7 +159,7 @@ mod tests {
             }
         }
         let empty = OccupancyGrid::empty(5, 4, 1.0, [0.0, 0.0]);
-        assert!(squared_distance_transform(5, 4, empty.cells()).iter().all(Option::is_none));
+        assert!(squared_distance_transform(5, 4, empty.cells()).iter().all(|d2| d2.is_infinite()));
     }
 
     #[test]

@@ -128,7 +128,7 @@ impl<'a> ClearanceMap<'a> {
             let h = grid.resolution();
             squared_distance_transform(grid.width(), grid.height(), grid.cells())
                 .into_iter()
-                .map(|d2| d2.map_or(f64::INFINITY, |d2| h * d2.sqrt()))
+                .map(|d2| h * d2.sqrt())
                 .collect()
         } else {
             Vec::new()
