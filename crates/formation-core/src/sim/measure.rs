@@ -223,7 +223,7 @@ impl Simulation {
         let reach = if wanted.is_finite() { touch.max(wanted) } else { touch };
         t.candidates.clear();
         t.candidates.extend((1..n).filter(|&i| nearest[i] - bodies[i].l - l_max <= reach));
-        // The pair search sorts its bins, so where the leader joins does not matter.
+        // The pair search sorts its candidates, so where the leader joins does not matter.
         if !t.candidates.is_empty() && self.model.leader_is_body {
             t.candidates.push(0);
         }
