@@ -212,7 +212,7 @@ fn thread_count_determinism() {
 /// Every kernel this CPU has tells the same story: `portable` and `avx2` (the same arithmetic
 /// in one AVX2 register) the same bits, `avx512` (1/r from `vrsqrt14pd`, refined) the same
 /// robots within a micrometre after 2 000 steps of Test 5, with other last bits. A kernel the
-/// CPU lacks is reported as skipped, and `auto` is the widest it has.
+/// CPU lacks is reported as skipped, and `auto` runs as the kernel it resolves to.
 #[test]
 fn every_pair_kernel_tells_the_same_story() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test05.toml");

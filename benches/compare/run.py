@@ -19,7 +19,8 @@ Sonar: left out of the NumPy and Numba steps, and off in the engine (`bearings_d
 for the compared column; the column `engine+sonar` times the engine with its default
 8-bearing ring on the same empty map, so the cost of sensing is visible beside it.
 `engine` runs the kernel the core picks for this CPU (`sim.kernel = "auto"`: on AVX-512,
-8 lanes without sqrt or division; on AVX2, the portable arithmetic in one 256-bit register);
+8 lanes without sqrt or division; on AVX2, the portable arithmetic in one 256-bit register,
+except on a CPU that splits 256-bit operations, AMD Zen and Zen+, where it is `portable`);
 `engine-portable` the 4-lane sqrt/div one as a default x86-64 build compiles it (SSE2). The
 header prints the CPU's flags and the kernel `auto` ran.
 
@@ -102,7 +103,7 @@ def machine() -> dict:
     else:
         info["numba"] = f"not available: {NUMBA_ERROR}"
     info["formation"] = formation.__version__
-    info["kernel"] = formation.PAIR_KERNELS[0]
+    info["kernel"] = formation.AUTO_KERNEL
     flags = set()
     try:
         with open("/proc/cpuinfo") as f:

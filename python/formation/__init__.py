@@ -21,6 +21,7 @@ writes an 8-bit RGB PNG, e.g. a bitmap world, with the standard library only.
 """
 
 from formation._formation import (
+    AUTO_KERNEL,
     GROUP_COLOURS,
     METRIC_NAMES,
     METRIC_OPTIONAL,
@@ -38,6 +39,7 @@ from formation import plot
 from formation.sweep import sweep
 
 __all__ = [
+    "AUTO_KERNEL",
     "GROUP_COLOURS",
     "METRIC_NAMES",
     "METRIC_OPTIONAL",

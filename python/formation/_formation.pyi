@@ -18,6 +18,9 @@ METRIC_OPTIONAL: tuple[str, ...]
 #: The ``sim.kernel`` values this CPU runs besides ``"auto"``, the widest first: ``"auto"`` is
 #: the first, and ``"portable"``, the same bits on every machine, the last.
 PAIR_KERNELS: tuple[str, ...]
+#: The kernel ``sim.kernel = "auto"`` runs on this CPU: the widest of ``PAIR_KERNELS``, but
+#: ``"portable"`` on a CPU that splits 256-bit operations in two (AMD Zen and Zen+).
+AUTO_KERNEL: str
 #: The figures' colours, "#rrggbb", by name ("free", "obstacle", "leader", "link", ...).
 PALETTE: dict[str, str]
 #: (fill, edge) "#rrggbb" colours of follower colour group k, at index k % len.

@@ -342,7 +342,8 @@ def test_pair_kernels_are_the_cpus_and_agree():
         s = Simulation.from_file(TEST08, overrides={"sim.kernel": kernel, "sim.stop_when_arrived": False})
         s.step(200)
         runs[kernel] = s.positions
-    assert np.array_equal(runs["auto"], runs[kernels[0]])
+    assert formation.AUTO_KERNEL in kernels
+    assert np.array_equal(runs["auto"], runs[formation.AUTO_KERNEL])
     if "avx2" in kernels:
         assert np.array_equal(runs["avx2"], runs["portable"])
     for lacking in {"avx512", "avx2"} - set(kernels):

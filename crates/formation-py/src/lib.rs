@@ -24,6 +24,7 @@ fn _formation(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let kernels = formation_core::scenario::PairKernel::available();
     let names = kernels.into_iter().map(formation_core::scenario::PairKernel::name);
     m.add("PAIR_KERNELS", pyo3::types::PyTuple::new(m.py(), names)?)?;
+    m.add("AUTO_KERNEL", formation_core::scenario::PairKernel::Auto.resolved().name())?;
     // The figures' colours, for formation.plot: one definition, in the core.
     use formation_core::render::palette;
     let named = pyo3::types::PyDict::new(m.py());

@@ -434,8 +434,10 @@ pub enum NeighbourSearch {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum PairKernel {
-    /// The widest this CPU has: `avx512`, else `avx2`, else `portable`. The same bits on every
-    /// entry point and thread count of one machine, and on every machine without AVX-512.
+    /// The widest this CPU has: `avx512`, else `avx2`, else `portable`; but `portable` on a
+    /// CPU that splits each 256-bit operation in two ([`splits_256_bit_vectors`]), where it
+    /// measured faster than `avx2`. The same bits on every entry point and thread count of
+    /// one machine, and on every machine without AVX-512.
     #[default]
     Auto,
     /// Four lanes, one correctly rounded square root and division a pair: the same bits on
@@ -447,6 +449,33 @@ pub enum PairKernel {
     /// Eight lanes with AVX-512F (x86-64): `1/r` from `vrsqrt14pd` refined to a few ulps. The
     /// same bits on every machine that has it.
     Avx512,
+}
+
+/// Whether this CPU runs 256-bit vector operations as two 128-bit halves: AMD's Zen and
+/// Zen+ (family 17h, models below 30h, such as the first EPYC and Ryzen), whose AVX2 then
+/// does the work of two SSE2 registers in as many operations and more shuffles. On one
+/// (2 vCPUs of an AMD EPYC, family 17h model 1), all pairs at N = 4 096 took 39.1 ms a step
+/// on `avx2` against 35.9 ms on `portable` on one thread (`benches/README.md`). Read once
+/// from `cpuid`.
+pub fn splits_256_bit_vectors() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static SPLITS: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *SPLITS.get_or_init(|| {
+            use std::arch::x86_64::__cpuid;
+            let vendor = __cpuid(0);
+            let amd = [vendor.ebx, vendor.edx, vendor.ecx] == [0x6874_7541, 0x6974_6e65, 0x444d_4163]; // "AuthenticAMD"
+            let sig = __cpuid(1).eax;
+            let (base, ext) = ((sig >> 8) & 0xf, (sig >> 20) & 0xff);
+            let family = if base == 0xf { base + ext } else { base };
+            let model = ((sig >> 4) & 0xf) | ((sig >> 12) & 0xf0);
+            amd && family == 0x17 && model < 0x30
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 impl PairKernel {
@@ -471,11 +500,11 @@ impl PairKernel {
         }
     }
 
-    /// The kernel that runs: `Auto` resolved to the widest this CPU has; any other itself.
+    /// The kernel that runs: `Auto` resolved as its doc says; any other itself.
     pub fn resolved(self) -> PairKernel {
         match self {
             PairKernel::Auto if PairKernel::Avx512.runs_here() => PairKernel::Avx512,
-            PairKernel::Auto if PairKernel::Avx2.runs_here() => PairKernel::Avx2,
+            PairKernel::Auto if PairKernel::Avx2.runs_here() && !splits_256_bit_vectors() => PairKernel::Avx2,
             PairKernel::Auto => PairKernel::Portable,
             k => k,
         }

@@ -13,7 +13,8 @@
 //! The kernels keep what must be exact (the distances compared with cutoffs and d0, and the
 //! nearest distances) on `r²`, which every type computes with the same unfused operations
 //! as the scalar path. [`with_vector`] runs the kernel `sim.kernel` names, `"auto"` the
-//! widest the machine has, the same way for every entry point (CLI, Python, benches), so a
+//! widest the machine has (but `"portable"` where the CPU splits 256-bit operations, see
+//! [`PairKernel::Auto`]), the same way for every entry point (CLI, Python, benches), so a
 //! machine gives the same bits whoever asks. `"portable"` and `"avx2"` give the same bits on
 //! every machine; `"avx512"` gives its own on every machine that has it, differing from
 //! theirs in the last bits of forces.
@@ -314,6 +315,24 @@ mod tests {
         if !skipped.is_empty() {
             eprintln!("skipped the kernels this CPU lacks: {}", skipped.join(", "));
         }
-        assert_eq!(PairKernel::Auto.resolved(), PairKernel::available()[0]);
+        let widest = PairKernel::available()[0];
+        let split = widest == PairKernel::Avx2 && crate::scenario::splits_256_bit_vectors();
+        assert_eq!(PairKernel::Auto.resolved(), if split { PairKernel::Portable } else { widest });
+    }
+
+    /// The CPU's vendor, family and model as `cpuid` gives them to
+    /// [`crate::scenario::splits_256_bit_vectors`] are those Linux reports (elsewhere there
+    /// is nothing to compare with).
+    #[test]
+    fn the_split_datapath_is_told_as_proc_cpuinfo_tells_the_cpu() {
+        let Ok(info) = std::fs::read_to_string("/proc/cpuinfo") else { return };
+        let field = |key: &str| {
+            let value = info.lines().find_map(|l| l.strip_prefix(key).filter(|v| v.trim_start().starts_with(':')));
+            value.map_or("", |v| v.trim_start_matches([' ', '\t', ':']))
+        };
+        let (vendor, family, model) = (field("vendor_id"), field("cpu family"), field("model"));
+        let number = |v: &str| v.parse::<u32>().unwrap_or_else(|e| panic!("/proc/cpuinfo: {v:?}: {e}"));
+        let split = vendor == "AuthenticAMD" && number(family) == 0x17 && number(model) < 0x30;
+        assert_eq!(crate::scenario::splits_256_bit_vectors(), split, "{vendor} family {family} model {model}");
     }
 }
