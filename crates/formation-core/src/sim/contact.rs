@@ -87,16 +87,22 @@ pub(crate) struct Contacts {
     moved: Vec<f64>,
     slack: Vec<f64>,
     pair_candidates: Vec<usize>,
+    /// Whether each body is a pair candidate this step: the list may hold pairs of earlier
+    /// candidates, which its uses leave out.
+    is_candidate: Vec<bool>,
     wall_candidates: Vec<usize>,
     search: PairSearch,
-    /// The candidates' centres at the last search (empty: none this step).
+    /// Each body's centre at the last search, NaN for a body that was not a candidate then
+    /// (empty: no search yet). The list holds from step to step while it can.
     searched_at: Vec<[f64; 2]>,
     /// Searches every sweep, as without the list (for the tests).
     #[cfg(test)]
     search_every_sweep: bool,
-    /// Searches made (for the tests).
+    /// Searches made, and steps with pair candidates (for the tests).
     #[cfg(test)]
     searches: u64,
+    #[cfg(test)]
+    steps_with_pairs: u64,
     push: Vec<[f64; 2]>,
     /// The team's largest radius and HP offset, fixed for a simulation.
     extent: Option<(f64, f64)>,
@@ -144,6 +150,8 @@ impl Contacts {
         // at most a step's motion, hence the margins.
         self.pair_candidates.clear();
         self.wall_candidates.clear();
+        self.is_candidate.clear();
+        self.is_candidate.resize(n, false);
         for i in first..n {
             if self.slack[i] - 2.0 * moved_max <= TOLERANCE {
                 self.wall_candidates.push(i);
@@ -152,17 +160,22 @@ impl Contacts {
                 let centre = scene.nearest[i].min(scene.seen) - bodies[i].l - l_max;
                 if centre - self.moved[i] - 3.0 * moved_max <= radius[i] + r_max + TOLERANCE {
                     self.pair_candidates.push(i);
+                    self.is_candidate[i] = true;
                 }
             }
         }
         if first == 0 && !self.pair_candidates.is_empty() {
             self.pair_candidates.push(0);
+            self.is_candidate[0] = true;
         }
         if self.pair_candidates.is_empty() && self.wall_candidates.is_empty() {
             return;
         }
         self.push.resize(n, [0.0; 2]);
-        self.searched_at.clear();
+        #[cfg(test)]
+        {
+            self.steps_with_pairs += u64::from(!self.pair_candidates.is_empty());
+        }
         for _ in 0..SWEEPS {
             let deepest = self.push_apart(s, scene, 2.0 * r_max).max(self.push_out(s, scene));
             if deepest <= DONE {
@@ -173,12 +186,20 @@ impl Contacts {
         self.stop_approaching(s, scene, 2.0 * r_max);
     }
 
-    /// Searches the candidates' pairs out to `reach` and the skin, unless the last search of
-    /// this step holds them still: no candidate has moved half the skin since.
+    /// Searches the candidates' pairs out to `reach` and the skin, unless the last search (of
+    /// this step or an earlier one, at the same reach) holds them still: every candidate was
+    /// one then and none has moved half the skin since, so each pair of them within `reach`
+    /// now was within `(1 + SKIN)·reach` then. The pairs of bodies that are no longer
+    /// candidates it also holds cannot touch (that is what a candidate is), and every use of
+    /// the list measures its pairs again, so they change nothing.
     fn refresh_pairs(&mut self, s: &State, reach: f64) {
         let half_skin2 = (0.5 * SKIN * reach).powi(2);
-        let moved = |(&i, p): (&usize, &[f64; 2])| (s.x[i] - p[0]).powi(2) + (s.y[i] - p[1]).powi(2) > half_skin2;
-        let held = !self.searched_at.is_empty() && !self.pair_candidates.iter().zip(&self.searched_at).any(moved);
+        let at = &self.searched_at;
+        let moved = |&i: &usize| {
+            let d2 = (s.x[i] - at[i][0]).powi(2) + (s.y[i] - at[i][1]).powi(2);
+            d2.is_nan() || d2 > half_skin2 // NaN: not searched
+        };
+        let held = at.len() == s.x.len() && !self.pair_candidates.iter().any(moved);
         #[cfg(test)]
         let held = held && !self.search_every_sweep;
         if !held {
@@ -188,7 +209,10 @@ impl Contacts {
             }
             self.search.search(&self.pair_candidates, &s.x, &s.y, (1.0 + SKIN) * reach);
             self.searched_at.clear();
-            self.searched_at.extend(self.pair_candidates.iter().map(|&i| [s.x[i], s.y[i]]));
+            self.searched_at.resize(s.x.len(), [f64::NAN; 2]);
+            for &i in &self.pair_candidates {
+                self.searched_at[i] = [s.x[i], s.y[i]];
+            }
         }
     }
 
@@ -199,7 +223,7 @@ impl Contacts {
         let mut deepest: f64 = 0.0;
         self.refresh_pairs(s, reach);
         let mut any = false;
-        for p in &self.search.found {
+        for p in listed(&self.search.found, &self.is_candidate) {
             let (a, b, d) = measured(p, s);
             let depth = radius[a] + radius[b] - d;
             if d > reach || depth <= DONE {
@@ -294,7 +318,7 @@ impl Contacts {
         let (bodies, radius) = (scene.bodies, scene.radius);
         let mut touched = Vec::new();
         self.refresh_pairs(s, reach);
-        for p in &self.search.found {
+        for p in listed(&self.search.found, &self.is_candidate) {
             let (a, b, d) = measured(p, s);
             if d > reach || d > radius[a] + radius[b] + TOUCHING {
                 continue;
@@ -337,6 +361,11 @@ impl Contacts {
     }
 }
 
+/// The pairs of the list whose bodies are both candidates this step.
+fn listed<'a>(found: &'a [Near], is_candidate: &'a [bool]) -> impl Iterator<Item = &'a Near> {
+    found.iter().filter(|p| is_candidate[p.a as usize] && is_candidate[p.b as usize])
+}
+
 /// Pair `p`'s rows and the distance of their centres now, measured as the search measures
 /// it (rows a < b).
 #[inline]
@@ -359,7 +388,8 @@ mod tests {
 
     /// The pair list gives the bits a search every sweep gives, on a crowd packed tighter than
     /// its bodies (d0 below the diameter), so that sweeps push and candidates move; and it
-    /// searches less.
+    /// searches less: fewer times than there are steps with candidates, as it holds from
+    /// step to step.
     #[test]
     fn the_pair_list_resolves_as_a_search_every_sweep() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test07a.toml");
@@ -370,10 +400,12 @@ mod tests {
             sim.scratch.contacts.search_every_sweep = every_sweep;
             sim.run(300);
             assert!(sim.metrics().collisions > 0, "the crowd touches");
-            ((sim.positions(), sim.velocities(), sim.headings()), sim.scratch.contacts.searches)
+            let c = &sim.scratch.contacts;
+            ((sim.positions(), sim.velocities(), sim.headings()), [c.searches, c.steps_with_pairs])
         };
-        let ((listed, searches), (every, every_searches)) = (run(false), run(true));
+        let ((listed, [searches, steps]), (every, [every_searches, _])) = (run(false), run(true));
         assert_eq!(listed, every);
+        assert!(searches < steps, "{searches} searches with the list in {steps} steps with candidates");
         assert!(searches < every_searches, "{searches} searches with the list, {every_searches} without");
     }
 }
