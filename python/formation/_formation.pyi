@@ -8,7 +8,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["FormationError", "ScenarioError", "UnknownKeyError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "PAIR_KERNELS", "PALETTE", "GROUP_COLOURS", "__version__"]
+__all__ = ["FormationError", "ScenarioError", "UnknownKeyError", "WorldError", "Simulation", "VecSimulation", "METRIC_NAMES", "METRIC_OPTIONAL", "PAIR_KERNELS", "AUTO_KERNEL", "PALETTE", "GROUP_COLOURS", "__version__"]
 
 __version__: str
 #: The metric names in their fixed order (the core's ``Metrics::NAMES``, the CLI's columns).
