@@ -128,18 +128,20 @@ impl PairSearch {
         }
         let n = self.order.len();
         let cell = |i: usize| ((x[i] / reach).floor() as i64, (y[i] / reach).floor() as i64);
+        // The bounding box of the cells, as its lowest and highest corner.
+        type Corners = [(i64, i64); 2];
+        let widen = |[a, b]: Corners, [c, d]: Corners| -> Corners {
+            [(a.0.min(c.0), a.1.min(c.1)), (b.0.max(d.0), b.1.max(d.1))]
+        };
         let span = self
             .order
             .par_iter()
             .with_min_len(CHUNK)
-            .map(|&i| cell(i))
-            .fold_with([(i64::MAX, i64::MAX), (i64::MIN, i64::MIN)], |[lo, hi], c| {
-                [(lo.0.min(c.0), lo.1.min(c.1)), (hi.0.max(c.0), hi.1.max(c.1))]
-            });
-        let span = span.reduce(
-            || [(i64::MAX, i64::MAX), (i64::MIN, i64::MIN)],
-            |[a, b], [c, d]| [(a.0.min(c.0), a.1.min(c.1)), (b.0.max(d.0), b.1.max(d.1))],
-        );
+            .map(|&i| {
+                let c = cell(i);
+                [c, c]
+            })
+            .reduce(|| [(i64::MAX, i64::MAX), (i64::MIN, i64::MIN)], widen);
         let (buckets, count) = Buckets::new(n, span);
         self.keys.clear();
         self.keys.par_extend(self.order.par_iter().with_min_len(CHUNK).map(|&i| buckets.of(cell(i)) as u32));
