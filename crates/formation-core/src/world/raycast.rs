@@ -296,45 +296,75 @@ mod tests {
         assert_eq!(cast_dda(&g, [5.05, 0.0], [1.0, 0.0], 10.0), Some(0.0));
     }
 
-    /// `cast_dda` is `traverse` with `is_occupied`, bit for bit: random rays from inside and
-    /// outside the grid, axis-aligned and diagonal ones, rays from cell corners and edges.
-    #[test]
-    fn dda_is_the_reference_traversal_bit_for_bit() {
-        let g = room();
+    /// `count` random rays against `g`: `cast_dda` gives `traverse`'s answer with
+    /// `is_occupied`, bit for bit. From anywhere, also outside the grid, from cell corners
+    /// and edges; along the 16 bearings of 22.5°, the axes (both zeros), the diagonals with
+    /// equal components (ties between the axes' boundary times at corners), directions a
+    /// hair off an axis, and any bearing; up to `reach` metres or without end.
+    fn random_rays_match_the_reference(g: &OccupancyGrid, seed: u64, count: usize, reach: f64) {
         let reference = |o: [f64; 2], d: [f64; 2], max: f64| {
             traverse(g.resolution(), g.origin(), o, d, max, |cx, cy| g.is_occupied(cx, cy))
         };
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let (h, [x0, y0], [x1, y1]) = (g.resolution(), g.origin(), g.upper());
+        let (w, ht) = (g.width() as u32, g.height() as u32);
         let dirs: Vec<[f64; 2]> =
             (0..16).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_8).map(|a: f64| [a.cos(), a.sin()]).collect();
-        let exact = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.0, -0.0], [-0.0, 1.0]];
-        for i in 0..40_000 {
+        let s = 0.5f64.sqrt();
+        let exact =
+            [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.0, -0.0], [-0.0, 1.0], [s, s], [-s, s], [s, -s]];
+        let hair = [[1.0, 1e-17], [-1.0, 6e-17], [-6e-17, 1.0], [3e-16, -1.0], [1.0, -1e-300]];
+        for i in 0..count {
             let o = match i % 4 {
-                // Anywhere, also outside the grid (x in [1, 7], y in [-2, 2]).
-                0 => [rng.random_range(0.5..7.5), rng.random_range(-2.5..2.5)],
-                // On a cell corner or edge.
-                1 => [1.0 + 0.1 * f64::from(rng.random_range(0..60)), -2.0 + 0.1 * f64::from(rng.random_range(0..40))],
-                2 => [1.0 + 0.1 * f64::from(rng.random_range(0..60)), rng.random_range(-2.0..2.0)],
-                _ => [rng.random_range(1.0..7.0), rng.random_range(-2.0..2.0)],
+                0 => [rng.random_range(x0 - 0.5..x1 + 0.5), rng.random_range(y0 - 0.5..y1 + 0.5)],
+                1 => [x0 + h * f64::from(rng.random_range(0..w)), y0 + h * f64::from(rng.random_range(0..ht))],
+                2 => [x0 + h * f64::from(rng.random_range(0..w)), rng.random_range(y0..y1)],
+                _ => [rng.random_range(x0..x1), rng.random_range(y0..y1)],
             };
-            let d = match i % 3 {
+            let d = match i % 4 {
                 0 => dirs[rng.random_range(0..dirs.len())],
                 1 => exact[rng.random_range(0..exact.len())],
+                2 if i % 8 == 2 => hair[rng.random_range(0..hair.len())],
                 _ => {
                     let a: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
                     [a.cos(), a.sin()]
                 }
             };
-            let max = if i % 7 == 0 { f64::INFINITY } else { rng.random_range(0.0..8.0) };
-            let (a, b) = (cast_dda(&g, o, d, max), reference(o, d, max));
+            let max = if i % 7 == 0 { f64::INFINITY } else { rng.random_range(0.0..reach) };
+            let (a, b) = (cast_dda(g, o, d, max), reference(o, d, max));
             assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "origin {o:?} dir {d:?} max {max}: {a:?} {b:?}");
         }
         // Not unit directions: zero (the ray runs to the edge along y without moving), NaN.
-        for d in [[0.0, 0.0], [-0.0, 0.0], [f64::NAN, 1.0], [0.0, f64::NAN], [f64::NAN, f64::NAN]] {
+        let inside = [x0 + 0.37 * (x1 - x0), y0 + 0.53 * (y1 - y0)];
+        for d in [[0.0, 0.0], [-0.0, 0.0], [f64::NAN, 1.0], [0.0, f64::NAN], [f64::NAN, f64::NAN], [f64::NAN, 0.5]] {
             for max in [0.5, f64::INFINITY] {
-                let (a, b) = (cast_dda(&g, [3.05, 0.05], d, max), reference([3.05, 0.05], d, max));
+                let (a, b) = (cast_dda(g, inside, d, max), reference(inside, d, max));
                 assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "dir {d:?} max {max}");
             }
+        }
+    }
+
+    /// A cluttered room: walls, a block and random dots.
+    #[test]
+    fn dda_is_the_reference_traversal_bit_for_bit() {
+        random_rays_match_the_reference(&room(), 3, 40_000, 8.0);
+    }
+
+    /// In open space with a few posts the rays are long: the same cells and times over
+    /// hundreds of cells, at 0.1 m cells and at exactly representable 0.25 m ones (where
+    /// the two axes' boundary times tie exactly at corners).
+    #[test]
+    fn long_rays_in_open_space_are_the_reference_traversal_bit_for_bit() {
+        for (h, seed) in [(0.1, 5), (0.25, 6)] {
+            let mut g = OccupancyGrid::empty(203, 157, h, [-3.0, 1.5]);
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+            for _ in 0..40 {
+                let (cx, cy) = (rng.random_range(0..200), rng.random_range(0..154));
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    g.set_occupied(cx + dx, cy + dy, true);
+                }
+            }
+            random_rays_match_the_reference(&g, seed, 40_000, 250.0 * h);
         }
     }
 
