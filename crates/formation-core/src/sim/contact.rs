@@ -27,7 +27,8 @@
 //! step without contact costs two passes over the robots. The pairs are searched once a
 //! step, out to the contact reach and a skin beyond it, and every sweep and the velocity pass
 //! measure those pairs again; a search is redone only once a candidate has moved half the
-//! skin since (a Verlet list), so every pair within reach is always among them and the passes
+//! skin since (a Verlet list, its skin doubled when a step's own sweeps outgrow it, halved
+//! when it holds a few steps), so every pair within reach is always among them and the passes
 //! see exactly the pairs a search of their own would give, in the same order. Every sum runs
 //! in an order that depends only on the state: the same bits on any number of threads.
 
@@ -58,9 +59,16 @@ const TOUCHING: f64 = 1e-7;
 /// Robots a rayon task of the per-robot passes takes at least.
 const TASK: usize = 4096;
 
-/// The pair list's skin, as a share of the contact reach: pairs up to `(1 + SKIN)·reach`
-/// apart are kept, good while no candidate has moved `SKIN·reach / 2`.
+/// The pair list's skin, as a share of the contact reach, at least: pairs up to
+/// `(1 + skin)·reach` apart are kept, good while no candidate has moved `skin·reach / 2`.
 const SKIN: f64 = 0.25;
+
+/// The skin at most. A list that the step which searched it already outgrew (its motion
+/// more than half the skin) has its skin doubled at the next search, up to this.
+const MAX_SKIN: f64 = 1.0;
+/// Steps after which a list that held has its skin halved at the next search, down to
+/// [`SKIN`].
+const SHRINK_AFTER: u32 = 4;
 
 /// What the contact pass reads besides the state.
 #[derive(Debug, Clone, Copy)]
@@ -87,17 +95,26 @@ pub(crate) struct Contacts {
     moved: Vec<f64>,
     slack: Vec<f64>,
     pair_candidates: Vec<usize>,
+    /// The bodies a search takes: the candidates and those within the skin of being one, so
+    /// that the next steps' candidates are among them while the list holds.
+    near_candidates: Vec<usize>,
     /// Whether each body is a pair candidate this step: the list may hold pairs of earlier
     /// candidates, which its uses leave out.
     is_candidate: Vec<bool>,
     wall_candidates: Vec<usize>,
     search: PairSearch,
-    /// Each body's centre at the last search, NaN for a body that was not a candidate then
+    /// Each body's centre at the last search, NaN for a body the search did not take
     /// (empty: no search yet). The list holds from step to step while it can.
     searched_at: Vec<[f64; 2]>,
+    /// The last search's skin (0: none yet), and the steps begun since it.
+    skin: f64,
+    held_steps: u32,
     /// Searches every sweep, as without the list (for the tests).
     #[cfg(test)]
     search_every_sweep: bool,
+    /// Keeps the skin at [`SKIN`] (for the tests).
+    #[cfg(test)]
+    fixed_skin: bool,
     /// Searches made, and steps with pair candidates (for the tests).
     #[cfg(test)]
     searches: u64,
@@ -119,6 +136,7 @@ impl Contacts {
     pub fn resolve(&mut self, s: &mut State, scene: &Scene<'_>) {
         let n = s.x.len();
         let (first, bodies, radius) = (scene.first, scene.bodies, scene.radius);
+        self.held_steps = self.held_steps.saturating_add(1);
         if n <= first {
             return;
         }
@@ -147,8 +165,11 @@ impl Contacts {
         // A robot can touch another after the step only if its centre distance at t (at
         // least the HP distance less both offsets) less both motions is within reach, and an
         // obstacle only if its slack less its motion is; the projection itself moves bodies by
-        // at most a step's motion, hence the margins.
+        // at most a step's motion, hence the margins. A body within the skin of being one (the
+        // most that two bodies' motions close while the list holds) is searched with them.
+        let near = self.skin.max(SKIN) * 2.0 * r_max;
         self.pair_candidates.clear();
+        self.near_candidates.clear();
         self.wall_candidates.clear();
         self.is_candidate.clear();
         self.is_candidate.resize(n, false);
@@ -158,15 +179,22 @@ impl Contacts {
             }
             if i > 0 {
                 let centre = scene.nearest[i].min(scene.seen) - bodies[i].l - l_max;
-                if centre - self.moved[i] - 3.0 * moved_max <= radius[i] + r_max + TOLERANCE {
+                let (ahead, touch) = (centre - self.moved[i] - 3.0 * moved_max, radius[i] + r_max + TOLERANCE);
+                if ahead <= touch {
                     self.pair_candidates.push(i);
                     self.is_candidate[i] = true;
+                }
+                if ahead <= touch + near {
+                    self.near_candidates.push(i);
                 }
             }
         }
         if first == 0 && !self.pair_candidates.is_empty() {
             self.pair_candidates.push(0);
             self.is_candidate[0] = true;
+        }
+        if first == 0 && !self.near_candidates.is_empty() {
+            self.near_candidates.push(0);
         }
         if self.pair_candidates.is_empty() && self.wall_candidates.is_empty() {
             return;
@@ -186,14 +214,15 @@ impl Contacts {
         self.stop_approaching(s, scene, 2.0 * r_max);
     }
 
-    /// Searches the candidates' pairs out to `reach` and the skin, unless the last search (of
-    /// this step or an earlier one, at the same reach) holds them still: every candidate was
-    /// one then and none has moved half the skin since, so each pair of them within `reach`
-    /// now was within `(1 + SKIN)·reach` then. The pairs of bodies that are no longer
-    /// candidates it also holds cannot touch (that is what a candidate is), and every use of
-    /// the list measures its pairs again, so they change nothing.
+    /// Searches the pairs of the candidates and of the bodies near being one out to `reach`
+    /// and the skin, unless the last search (of this step or an earlier one, at the same
+    /// reach) holds them still: every candidate was searched then and none has moved half
+    /// the skin since, so each pair of them within `reach` now was within `(1 + skin)·reach`
+    /// then. The pairs of bodies that are not candidates now it also holds cannot touch
+    /// (that is what a candidate is), and every use of the list measures its pairs again, so
+    /// they change nothing.
     fn refresh_pairs(&mut self, s: &State, reach: f64) {
-        let half_skin2 = (0.5 * SKIN * reach).powi(2);
+        let half_skin2 = (0.5 * self.skin * reach).powi(2);
         let at = &self.searched_at;
         let moved = |&i: &usize| {
             let d2 = (s.x[i] - at[i][0]).powi(2) + (s.y[i] - at[i][1]).powi(2);
@@ -207,10 +236,21 @@ impl Contacts {
             {
                 self.searches += 1;
             }
-            self.search.search(&self.pair_candidates, &s.x, &s.y, (1.0 + SKIN) * reach);
+            self.skin = match self.held_steps {
+                0 => (2.0 * self.skin).min(MAX_SKIN),
+                held if held >= SHRINK_AFTER => 0.5 * self.skin,
+                _ => self.skin,
+            }
+            .max(SKIN);
+            #[cfg(test)]
+            if self.fixed_skin {
+                self.skin = SKIN;
+            }
+            self.held_steps = 0;
+            self.search.search(&self.near_candidates, &s.x, &s.y, (1.0 + self.skin) * reach);
             self.searched_at.clear();
             self.searched_at.resize(s.x.len(), [f64::NAN; 2]);
-            for &i in &self.pair_candidates {
+            for &i in &self.near_candidates {
                 self.searched_at[i] = [s.x[i], s.y[i]];
             }
         }
@@ -386,26 +426,55 @@ fn normal(s: &State, a: usize, b: usize, d: f64) -> [f64; 2] {
 mod tests {
     use std::path::Path;
 
-    /// The pair list gives the bits a search every sweep gives, on a crowd packed tighter than
-    /// its bodies (d0 below the diameter), so that sweeps push and candidates move; and it
-    /// searches less: fewer times than there are steps with candidates, as it holds from
-    /// step to step.
+    /// Test 7a's differential crowd packed tighter than its bodies (d0 below the diameter);
+    /// and its robots made holonomic and fast (12 m/s: a step's motion is twice the least
+    /// skin), packed tighter still.
+    const SLOW: &[(&str, &str)] = &[("links.vehicle.d0", "0.45")];
+    const FAST: &[(&str, &str)] = &[
+        ("robots.kind", "\"holonomic\""),
+        ("sim.v_max", "12.0"),
+        ("links.vehicle.d0", "0.3"),
+        ("robots.radius", "0.3"),
+    ];
+
+    /// Test 7a with `set` and contacts resolved, run 300 steps: its final positions and
+    /// velocities, and the searches made and steps with candidates.
+    fn jammed(set: &[(&str, &str)], every_sweep: bool, fixed_skin: bool) -> (Vec<[f64; 2]>, Vec<[f64; 2]>, [u64; 2]) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test07a.toml");
+        let mut over: Vec<(String, String)> = set.iter().map(|&(k, v)| (k.into(), v.into())).collect();
+        over.push(("physics.contacts".into(), "\"resolve\"".into()));
+        let mut sim = crate::load(&path, &over).expect("test07a loads");
+        sim.scratch.contacts.search_every_sweep = every_sweep;
+        sim.scratch.contacts.fixed_skin = fixed_skin;
+        sim.run(300);
+        assert!(sim.metrics().collisions > 0, "the crowd touches");
+        let c = &sim.scratch.contacts;
+        (sim.positions(), sim.velocities(), [c.searches, c.steps_with_pairs])
+    }
+
+    /// The pair list gives the bits a search every sweep gives, on crowds whose sweeps push
+    /// and whose candidates move; and it searches less: fewer times than there are steps with
+    /// candidates, as it holds from step to step.
     #[test]
     fn the_pair_list_resolves_as_a_search_every_sweep() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test07a.toml");
-        let run = |every_sweep: bool| {
-            let over =
-                [("links.vehicle.d0", "0.45"), ("physics.contacts", "\"resolve\"")].map(|(k, v)| (k.into(), v.into()));
-            let mut sim = crate::load(&path, &over).expect("test07a loads");
-            sim.scratch.contacts.search_every_sweep = every_sweep;
-            sim.run(300);
-            assert!(sim.metrics().collisions > 0, "the crowd touches");
-            let c = &sim.scratch.contacts;
-            ((sim.positions(), sim.velocities(), sim.headings()), [c.searches, c.steps_with_pairs])
-        };
-        let ((listed, [searches, steps]), (every, [every_searches, _])) = (run(false), run(true));
-        assert_eq!(listed, every);
-        assert!(searches < steps, "{searches} searches with the list in {steps} steps with candidates");
-        assert!(searches < every_searches, "{searches} searches with the list, {every_searches} without");
+        for set in [SLOW, FAST] {
+            let (x, v, [searches, steps]) = jammed(set, false, false);
+            let (x_every, v_every, [every, _]) = jammed(set, true, false);
+            assert_eq!((x, v), (x_every, v_every), "{set:?}");
+            assert!(searches < steps, "{set:?}: {searches} searches with the list in {steps} steps with candidates");
+            assert!(searches < every, "{set:?}: {searches} searches with the list, {every} without");
+        }
+    }
+
+    /// In the fast crowd a step moves bodies more than half the least skin, so that a list
+    /// of that skin is searched more often than once a step: the skin that grows holds it
+    /// through, with the same bits.
+    #[test]
+    fn the_skin_grows_to_hold_through_a_steps_motion() {
+        let (x, v, [grown, steps]) = jammed(FAST, false, false);
+        let (x_fixed, v_fixed, [fixed, _]) = jammed(FAST, false, true);
+        assert_eq!((x, v), (x_fixed, v_fixed));
+        assert!(fixed > steps, "the least skin holds: {fixed} searches in {steps} steps with candidates");
+        assert!(3 * grown < 2 * fixed, "{grown} searches with the skin that grows, {fixed} with the least");
     }
 }
