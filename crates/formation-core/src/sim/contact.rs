@@ -427,8 +427,8 @@ mod tests {
     use std::path::Path;
 
     /// Test 7a's differential crowd packed tighter than its bodies (d0 below the diameter);
-    /// and its robots made holonomic and fast (12 m/s: a step's motion is twice the least
-    /// skin), packed tighter still.
+    /// and its robots made holonomic and fast (12 m/s: a step's motion, 12 cm, is more than
+    /// half the least skin), packed tighter still.
     const SLOW: &[(&str, &str)] = &[("links.vehicle.d0", "0.45")];
     const FAST: &[(&str, &str)] = &[
         ("robots.kind", "\"holonomic\""),
@@ -437,9 +437,9 @@ mod tests {
         ("robots.radius", "0.3"),
     ];
 
-    /// Test 7a with `set` and contacts resolved, run 300 steps: its final positions and
-    /// velocities, and the searches made and steps with candidates.
-    fn jammed(set: &[(&str, &str)], every_sweep: bool, fixed_skin: bool) -> (Vec<[f64; 2]>, Vec<[f64; 2]>, [u64; 2]) {
+    /// Test 7a with `set` and contacts resolved, run 300 steps: its final positions,
+    /// velocities and headings, and the searches made and steps with candidates.
+    fn jammed(set: &[(&str, &str)], every_sweep: bool, fixed_skin: bool) -> (Vec<f64>, [u64; 2]) {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/thesis/test07a.toml");
         let mut over: Vec<(String, String)> = set.iter().map(|&(k, v)| (k.into(), v.into())).collect();
         over.push(("physics.contacts".into(), "\"resolve\"".into()));
@@ -449,7 +449,8 @@ mod tests {
         sim.run(300);
         assert!(sim.metrics().collisions > 0, "the crowd touches");
         let c = &sim.scratch.contacts;
-        (sim.positions(), sim.velocities(), [c.searches, c.steps_with_pairs])
+        let state = sim.positions().into_iter().chain(sim.velocities()).flatten().chain(sim.headings()).collect();
+        (state, [c.searches, c.steps_with_pairs])
     }
 
     /// The pair list gives the bits a search every sweep gives, on crowds whose sweeps push
@@ -458,9 +459,9 @@ mod tests {
     #[test]
     fn the_pair_list_resolves_as_a_search_every_sweep() {
         for set in [SLOW, FAST] {
-            let (x, v, [searches, steps]) = jammed(set, false, false);
-            let (x_every, v_every, [every, _]) = jammed(set, true, false);
-            assert_eq!((x, v), (x_every, v_every), "{set:?}");
+            let (state, [searches, steps]) = jammed(set, false, false);
+            let (every_sweep, [every, _]) = jammed(set, true, false);
+            assert_eq!(state, every_sweep, "{set:?}");
             assert!(searches < steps, "{set:?}: {searches} searches with the list in {steps} steps with candidates");
             assert!(searches < every, "{set:?}: {searches} searches with the list, {every} without");
         }
@@ -471,9 +472,9 @@ mod tests {
     /// through, with the same bits.
     #[test]
     fn the_skin_grows_to_hold_through_a_steps_motion() {
-        let (x, v, [grown, steps]) = jammed(FAST, false, false);
-        let (x_fixed, v_fixed, [fixed, _]) = jammed(FAST, false, true);
-        assert_eq!((x, v), (x_fixed, v_fixed));
+        let (state, [grown, steps]) = jammed(FAST, false, false);
+        let (least, [fixed, _]) = jammed(FAST, false, true);
+        assert_eq!(state, least);
         assert!(fixed > steps, "the least skin holds: {fixed} searches in {steps} steps with candidates");
         assert!(3 * grown < 2 * fixed, "{grown} searches with the skin that grows, {fixed} with the least");
     }

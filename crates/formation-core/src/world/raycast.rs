@@ -321,10 +321,11 @@ mod tests {
                 2 => [x0 + h * f64::from(rng.random_range(0..w)), rng.random_range(y0..y1)],
                 _ => [rng.random_range(x0..x1), rng.random_range(y0..y1)],
             };
-            let d = match i % 4 {
+            // Five kinds against the origins' four: every kind from every kind of origin.
+            let d = match i % 5 {
                 0 => dirs[rng.random_range(0..dirs.len())],
                 1 => exact[rng.random_range(0..exact.len())],
-                2 if i % 8 == 2 => hair[rng.random_range(0..hair.len())],
+                2 => hair[rng.random_range(0..hair.len())],
                 _ => {
                     let a: f64 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
                     [a.cos(), a.sin()]
