@@ -172,6 +172,79 @@ fn usage_errors_say_what_clap_knows() {
     usage(&["run", "x.toml", "--bogus"], &["--bogus", "Usage:"]);
 }
 
+/// Inputs no machine can hold or that never end: refused on one line, before any work.
+#[test]
+fn sizes_beyond_any_machine_and_endless_files_are_refused() {
+    let test08 = repo("worlds/thesis/test08.toml");
+    let m = temp("never.json");
+    let m = m.to_str().unwrap();
+    bad_input(&cli(&["run", &test08, "--threads", "100000", "--metrics", m]), &["--threads 100000: at most 1024"]);
+    bad_input(
+        &cli(&["run", &test08, "--set", "tracking.log_len=9223372036854775807", "--metrics", m]),
+        &["tracking.log_len: must be 1 to 10000000"],
+    );
+    let sphere = repo("worlds/navfn/three_discs.toml");
+    for set in ["world.boundary.radius=1e4", "world.resolution=1e-6", "world.boundary.radius=1e300"] {
+        bad_input(&cli(&["validate", &sphere, "--set", set]), &["world.resolution", "cells, more than 1073741824"]);
+    }
+    bad_input(&cli(&["validate", &sphere, "--set", "world.resolution=1e300"]), &["at most the boundary's radius"]);
+    // A scenario or a map that is a device: /dev/zero would never end.
+    bad_input(&cli(&["validate", "/dev/zero"]), &["/dev/zero", "not a regular file"]);
+    let zero = temp("zero.png");
+    let _ = std::fs::remove_file(&zero);
+    std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+    let s = write_scenario("zero.toml", &scenario_text(&zero, ""));
+    bad_input(&cli(&["validate", &s]), &["world.map", "zero.png", "not a regular file"]);
+    let dir = temp("folder.png");
+    std::fs::create_dir_all(&dir).unwrap();
+    let folder = write_scenario("folder.toml", &scenario_text(&dir, ""));
+    bad_input(&cli(&["validate", &folder]), &["world.map", "is a folder"]);
+    assert!(!Path::new(m).exists());
+}
+
+/// Values that would have been read as something else, or run nothing.
+#[test]
+fn inputs_that_mean_nothing_are_refused() {
+    let test08 = repo("worlds/thesis/test08.toml");
+    let m = temp("nothing.json");
+    let m = m.to_str().unwrap();
+    // A run of no step (no metric would describe anything).
+    let zero = cli(&["run", &test08, "--steps", "0", "--metrics", m]);
+    assert_eq!(zero.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&zero.stderr).contains("--steps"));
+    bad_input(&cli(&["run", &test08, "--set", "sim.steps=0", "--metrics", m]), &["sim.steps: must be >= 1"]);
+    // --steps beside a --set of the same key: which one was meant?
+    bad_input(&cli(&["run", &test08, "--set", "sim=3", "--steps", "5"]), &["--steps and --set sim: give one of them"]);
+    bad_input(&cli(&["run", &test08, "--set", "sim.steps=9", "--steps", "5"]), &["--set sim.steps"]);
+    // A point of three numbers is not a point.
+    let map = write_map("points", 60, 40, |_, _| [255; 3]);
+    let s = write_scenario("three.toml", &scenario_text(&map, "[team]\nleader = [1.0, 2.0, 77.0]\nfollowers = 0"));
+    bad_input(&cli(&["run", &s, "--metrics", m]), &["three.toml:5", "expected an array of length 2"]);
+    // Robots outside the map, on every side, named by key; the map's extent is given.
+    for (leader, follower, key) in [
+        ("[100.0, 2.0]", "[3.0, 2.0]", "team.leader"),
+        ("[3.0, 2.0]", "[3.0, 100.0]", "team.followers[0]"),
+        ("[3.0, 2.0]", "[3.0, -100.0]", "team.followers[0]"),
+        ("[3.0, 2.0]", "[-1e300, 2.0]", "team.followers[0]"),
+    ] {
+        let team = format!("[team]\nleader = {leader}\nfollowers = [{follower}]");
+        let s = write_scenario("outside.toml", &scenario_text(&map, &team));
+        bad_input(
+            &cli(&["run", &s, "--metrics", m]),
+            &[key, "is outside the map, which spans [0.000, 6.000] x [0.000, 4.000] m"],
+        );
+    }
+    // Bytes of a binary file quoted in a message come out escaped, on one line.
+    let ctrl = temp("ctrl.map");
+    std::fs::write(&ctrl, b"type octile\nheight 2\x1c\x07\nwidth 2\nmap\n..\n..\n").unwrap();
+    let s = write_scenario("ctrl.toml", &format!("[world]\nmap = {:?}\n", ctrl.display().to_string()));
+    let out = cli(&["validate", &s]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(!err.trim_end().chars().any(char::is_control) && err.trim_end().lines().count() == 1, "{err:?}");
+    assert!(!Path::new(m).exists());
+}
+
 #[test]
 fn any_u64_seed_is_accepted() {
     let out = cli(&["run", &repo("worlds/thesis/test05.toml"), "--steps", "5", "--seed", "18446744073709551615"]);

@@ -120,6 +120,44 @@ fn unknown_keys_are_bad_input_before_any_run() {
     assert_eq!(read_text_rows(&out), 1);
 }
 
+#[test]
+fn sweeps_too_big_to_hold_and_outputs_of_another_format_are_refused() {
+    let sizes = cli(&["sweep", &test08(), "--set", "sim.kappa=1:100:1", "--seeds", "1000000000000", "--out", "x.csv"]);
+    let csv = temp("plain.txt");
+    let jsonl = temp("lines.csv");
+    for (o, needles) in [
+        (sizes, &["100 points x 1000000000000 seeds", "more than 1000000 runs"][..]),
+        (
+            cli(&[
+                "sweep",
+                &test08(),
+                "--set",
+                "sim.kappa=1:100000:1",
+                "--set",
+                "sim.dt=0.01:0.1:0.001",
+                "--out",
+                "x.csv",
+            ]),
+            &["100000 x 91 points", "more than 1000000 runs"][..],
+        ),
+        (cli(&["sweep", &test08(), "--steps", "5", "--out", csv.to_str().unwrap()]), &["--out", "plain.txt", "*.csv"]),
+        (
+            cli(&["sweep", &test08(), "--steps", "5", "--jsonl", "--out", jsonl.to_str().unwrap()]),
+            &["--out", "lines.csv", "*.jsonl"],
+        ),
+        (cli(&["sweep", &test08(), "--threads", "100000", "--out", "x.csv"]), &["--threads 100000: at most 1024"]),
+        (cli(&["sweep", &test08(), "--steps", "5", "--set", "sim=1", "--out", "x.csv"]), &["--steps and --set sim"]),
+    ] {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{n:?} not in {err}");
+        }
+    }
+    assert!(!csv.exists() && !jsonl.exists() && !Path::new("x.csv").exists());
+}
+
 fn read_text_rows(path: &Path) -> usize {
     std::fs::read_to_string(path).unwrap().lines().count() - 1
 }
@@ -130,6 +168,9 @@ fn bad_values_and_ranges_are_refused_before_any_run() {
         ("sim.dt=0.01,-1,0.02", &["sim.dt=-1", "must be > 0"][..]),
         ("sim.kappa=1:3:0", &["sim.kappa", "1:3:0", "step"][..]),
         ("links.vehicle.d0=1:200:100", &["links.vehicle.d0=101", "d1"][..]),
+        // Counts past any integer, and steps that would make them so, in a few digits.
+        ("sim.seed=-9223372036854775808:9223372036854775807:1", &["18446744073709551616 values, more than 100000"][..]),
+        ("sim.kappa=0:1:1e-300", &["9.999999999999999e299 values, more than 100000"][..]),
     ] {
         let out = temp("refused.csv");
         let o = sweep(&out, &["--set", set, "--steps", "20"]);

@@ -90,6 +90,12 @@ def test_vec_auto_reset():
 def test_vec_errors():
     with pytest.raises(ValueError, match="n_envs"):
         formation.VecSimulation(str(TEST08), 0, overrides=ACTION)
+    # Sizes no machine holds are refused before anything is allocated.
+    with pytest.raises(ValueError, match="n_envs: expected 1 to 1048576, got 1000000000000"):
+        formation.VecSimulation(str(TEST08), 10**12, overrides=ACTION)
+    for threads in (0, 10**5):
+        with pytest.raises(ValueError, match="threads: expected 1 to 1024"):
+            formation.VecSimulation(str(TEST08), 2, overrides=ACTION, threads=threads)
     v = vec(2)
     n = v.n_followers
     for bad in (np.zeros((2, n)), np.zeros((1, n, 2)), np.zeros((2, n + 1, 2)), np.zeros((2, n, 3))):

@@ -94,15 +94,29 @@ fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::Relaxed)
 }
 
+/// Most workers `--threads` may ask for: each one is an OS thread that every parallel pass
+/// wakes, so far more than the cores only slows a run down.
+const THREADS_MAX: usize = 1024;
+
 /// A rayon pool of `threads` workers (`None`: all cores).
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
-    if threads == Some(0) {
-        return Err(Failure::Input("--threads must be at least 1".into()));
+    match threads {
+        Some(0) => return Err(Failure::Input("--threads must be at least 1".into())),
+        Some(t) if t > THREADS_MAX => {
+            return Err(Failure::Input(format!("--threads {t}: at most {THREADS_MAX}")));
+        }
+        _ => {}
     }
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| Failure::Other(anyhow::anyhow!("cannot start the thread pool: {e}")))
+}
+
+/// `message` on one line that a terminal shows as written: control characters (bytes of a
+/// binary file quoted in an error, a newline) escaped.
+fn printable(message: &str) -> String {
+    message.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 fn main() -> ExitCode {
@@ -134,11 +148,11 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(msg)) => {
-            eprintln!("error: {msg}");
+            eprintln!("error: {}", printable(&msg));
             ExitCode::from(2)
         }
         Err(Failure::Other(e)) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", printable(&format!("{e:#}")));
             ExitCode::from(1)
         }
         Err(Failure::Interrupted) => {

@@ -24,39 +24,43 @@ pub struct Output<'a> {
 /// Every format has its own extension and flag, so no path can be given to two flags.
 pub fn check_outputs(outputs: &[Output<'_>]) -> Result<(), Failure> {
     for o in outputs {
-        let ext = o.path.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if !ext.eq_ignore_ascii_case(o.ext) {
-            return Err(Failure::Input(format!(
-                "{} {}: writes {} data; name the file *.{}",
-                o.flag,
-                o.path.display(),
-                o.ext.to_uppercase(),
-                o.ext
-            )));
-        }
+        check_extension(o.flag, o.path, o.ext)?;
         check_writable(o.path)?;
     }
     Ok(())
 }
 
+/// That `path`, given to `flag`, ends in `.ext` (exit 2).
+pub fn check_extension(flag: &str, path: &Path, ext: &str) -> Result<(), Failure> {
+    let has = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if has.eq_ignore_ascii_case(ext) {
+        return Ok(());
+    }
+    Err(Failure::Input(format!("{flag} {}: writes {} data; name the file *.{ext}", path.display(), ext.to_uppercase())))
+}
+
 /// Fails before the first run, not after the last, when `out` cannot be created (exit 1,
 /// like any output file that cannot be written).
 pub fn check_writable(out: &Path) -> Result<(), Failure> {
+    let cannot = |why: String| Err(Failure::Other(anyhow::anyhow!("{}: cannot write: {why}", out.display())));
     let dir = match out.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
     let name = match out.file_name() {
         Some(n) if !out.is_dir() => n.to_string_lossy().into_owned(),
-        _ => return Err(Failure::Other(anyhow::anyhow!("{}: cannot write: not a file name", out.display()))),
+        _ => return cannot("it is a folder, not a file name".into()),
     };
+    if !dir.is_dir() {
+        return cannot(format!("the folder {} does not exist", dir.display()));
+    }
     let probe = dir.join(format!(".{name}.probe-{}", std::process::id()));
     match std::fs::File::create(&probe) {
         Ok(_) => {
             let _ = std::fs::remove_file(&probe);
             Ok(())
         }
-        Err(e) => Err(Failure::Other(anyhow::anyhow!("{}: cannot write: {e}", out.display()))),
+        Err(e) => cannot(e.to_string()),
     }
 }
 

@@ -5,6 +5,7 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use clap::Args;
+use formation_core::error::fixed;
 use formation_core::record::Recorder;
 use formation_core::{MetricValue, Metrics, Simulation};
 
@@ -18,7 +19,7 @@ pub struct RunArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
     /// Steps to run (overrides `sim.steps`).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
     /// Seed (overrides `sim.seed`; any u64, also beyond the 2^63 − 1 a TOML file can hold).
     #[arg(long)]
@@ -45,6 +46,9 @@ pub struct RunArgs {
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let mut overrides = args.scenario.overrides()?;
     if let Some(s) = args.steps {
+        if let Some((key, _)) = overrides.iter().find(|(k, _)| k == "sim.steps" || k == "sim") {
+            return Err(Failure::Input(format!("--steps and --set {key}: give one of them")));
+        }
         overrides.push(("sim.steps".into(), s.to_string()));
     }
     if args.record_every == 0 {
@@ -147,7 +151,7 @@ fn trajectory_rows(sim: &Simulation, buf: &mut Vec<u8>) {
 /// The human summary: one line of sizes and speed, then the metrics.
 pub fn summary(name: &str, m: &Metrics) -> String {
     let rate = if m.wall_time_s > 0.0 { m.steps as f64 / m.wall_time_s } else { 0.0 };
-    let head = format!("{:.2} s simulated in {:.3} s ({rate:.0} steps/s)", m.sim_time_s, m.wall_time_s);
+    let head = format!("{} s simulated in {:.3} s ({rate:.0} steps/s)", fixed(m.sim_time_s, 2), m.wall_time_s);
     summary_with(name, &head, m)
 }
 
@@ -156,8 +160,9 @@ pub fn summary(name: &str, m: &Metrics) -> String {
 pub fn summary_live(name: &str, m: &Metrics, elapsed: f64) -> String {
     let busy = if elapsed > 0.0 { 100.0 * m.wall_time_s / elapsed } else { 0.0 };
     let head = format!(
-        "{:.2} s simulated live over {elapsed:.2} s (stepping took {:.3} s, {busy:.1} % of it)",
-        m.sim_time_s, m.wall_time_s
+        "{} s simulated live over {elapsed:.2} s (stepping took {:.3} s, {busy:.1} % of it)",
+        fixed(m.sim_time_s, 2),
+        m.wall_time_s
     );
     summary_with(name, &head, m)
 }
@@ -171,7 +176,7 @@ fn summary_with(name: &str, head: &str, m: &Metrics) -> String {
         }
         match v {
             MetricValue::Int(i) => s += &format!("  {k:<26} {i}\n"),
-            MetricValue::Float(f) => s += &format!("  {k:<26} {f:.4}\n"),
+            MetricValue::Float(f) => s += &format!("  {k:<26} {}\n", fixed(f, 4)),
         }
     }
     s

@@ -20,12 +20,13 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Args;
+use formation_core::error::number;
 use formation_core::world::World;
 use formation_core::{MetricValue, Metrics, Scenario, Simulation};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::output::{check_writable, print, write_atomic};
+use crate::output::{check_extension, check_writable, print, write_atomic};
 use crate::{Failure, interrupted, pool};
 
 /// Arguments of `sweep`.
@@ -43,7 +44,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "K", default_value_t = 1)]
     seeds: u64,
     /// Steps of every run (overrides `sim.steps`).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
     /// Worker threads: simulations run side by side, one a thread (default: all cores).
     #[arg(long)]
@@ -159,6 +160,7 @@ fn plan(args: &SweepArgs) -> Result<Plan, Failure> {
     if args.seeds == 0 {
         return Err(Failure::Input("--seeds must be at least 1".into()));
     }
+    check_extension("--out", &args.out, if args.jsonl { "jsonl" } else { "csv" })?;
     let mut axes: Vec<Axis> = Vec::with_capacity(args.set.len());
     for kv in &args.set {
         let axis = parse_axis(kv)?;
@@ -167,10 +169,19 @@ fn plan(args: &SweepArgs) -> Result<Plan, Failure> {
         }
         axes.push(axis);
     }
+    let runs = axes.iter().try_fold(args.seeds, |n, a| n.checked_mul(a.values.len() as u64));
+    if runs.is_none_or(|n| n > RUNS_MAX) {
+        let points = axes.iter().map(|a| a.values.len().to_string()).collect::<Vec<_>>().join(" x ");
+        let points = if points.is_empty() { "1".to_string() } else { points };
+        return Err(Failure::Input(format!(
+            "--set and --seeds: {points} points x {} seeds is more than {RUNS_MAX} runs in one sweep",
+            args.seeds
+        )));
+    }
     let mut fixed = Vec::new();
     if let Some(steps) = args.steps {
-        if axes.iter().any(|a| a.key == "sim.steps") {
-            return Err(Failure::Input("--steps and --set sim.steps: give one of them".into()));
+        if let Some(a) = axes.iter().find(|a| a.key == "sim.steps" || a.key == "sim") {
+            return Err(Failure::Input(format!("--steps and --set {}: give one of them", a.key)));
         }
         fixed.push(("sim.steps".to_string(), steps.to_string()));
     }
@@ -231,6 +242,9 @@ fn parse_axis(kv: &str) -> Result<Axis, Failure> {
 /// Most points a range may expand to.
 const RANGE_MAX: usize = 100_000;
 
+/// Most runs (points × seeds) one sweep holds: every row is kept until the file is written.
+const RUNS_MAX: u64 = 1_000_000;
+
 /// `start:stop:step`, inclusive of `stop` (within a millionth of a step), as the values
 /// `start + k·step` (no accumulated rounding), integers when all three are; `None` when
 /// `text` is not three numbers joined by colons.
@@ -238,13 +252,16 @@ fn range(text: &str) -> Option<Result<Vec<String>, String>> {
     let parts: Vec<&str> = text.split(':').map(str::trim).collect();
     let [a, b, c] = parts.as_slice() else { return None };
     if let (Ok(start), Ok(stop), Ok(step)) = (a.parse::<i64>(), b.parse::<i64>(), c.parse::<i64>()) {
-        if step == 0 || (stop - start).signum() * step.signum() < 0 {
+        // In i128: the span of two i64 does not fit one.
+        let span = i128::from(stop) - i128::from(start);
+        if step == 0 || span.signum() * i128::from(step.signum()) < 0 {
             return Some(Err("the step must be non-zero and go from start toward stop".into()));
         }
-        let n = (stop - start) / step + 1;
-        if n as usize > RANGE_MAX {
+        let n = span / i128::from(step) + 1;
+        if n > RANGE_MAX as i128 {
             return Some(Err(format!("{n} values, more than {RANGE_MAX}")));
         }
+        let n = n as i64;
         return Some(Ok((0..n).map(|k| (start + k * step).to_string()).collect()));
     }
     let (Ok(start), Ok(stop), Ok(step)) = (a.parse::<f64>(), b.parse::<f64>(), c.parse::<f64>()) else { return None };
@@ -257,7 +274,7 @@ fn range(text: &str) -> Option<Result<Vec<String>, String>> {
     }
     let n = (span + 1e-6).floor() + 1.0;
     if n > RANGE_MAX as f64 {
-        return Some(Err(format!("{n} values, more than {RANGE_MAX}")));
+        return Some(Err(format!("{} values, more than {RANGE_MAX}", number(n))));
     }
     // As many decimals as the inputs have (0.1 · 3 prints 0.3), at least one so that the
     // value stays a float; shortest round-trip text where an input has an exponent.

@@ -56,6 +56,19 @@ pub enum WorldError {
     Geometry(String),
 }
 
+/// `v` for a one-line message: as Rust prints it at everyday magnitudes, in exponent form
+/// (`1e300`, `1e-300`) where that would run to hundreds of digits.
+pub fn number(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !v.is_finite() || (1e-5..1e9).contains(&a) { format!("{v}") } else { format!("{v:e}") }
+}
+
+/// `v` with `decimals` decimals for a message or a summary, in exponent form beyond a
+/// billion (where fixed notation runs to hundreds of digits).
+pub fn fixed(v: f64, decimals: usize) -> String {
+    if v.abs() < 1e9 || !v.is_finite() { format!("{v:.decimals$}") } else { format!("{v:.decimals$e}") }
+}
+
 /// What a scenario's name in errors ends with when `KEY=VALUE` overrides were applied
 /// (`test08.toml (with --set)`).
 pub const WITH_OVERRIDES: &str = " (with --set)";

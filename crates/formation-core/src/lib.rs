@@ -8,6 +8,7 @@
 
 pub mod control;
 pub mod error;
+mod input;
 pub mod leader;
 pub mod metrics;
 pub mod navigation;

@@ -13,6 +13,12 @@ use pyo3::types::PyDict;
 
 use crate::convert;
 use crate::errors;
+
+/// Most environments one `VecEnv` holds (each a whole simulation).
+const N_ENVS_MAX: usize = 1 << 20;
+
+/// Most threads its own pool may have.
+const THREADS_MAX: usize = 1024;
 use crate::simulation::override_pairs;
 
 /// `n_envs` environments of one scenario for learning and evaluating controllers.
@@ -55,7 +61,8 @@ impl PyVecSimulation {
 impl PyVecSimulation {
     /// Loads `scenario` (a file path) once and builds `n_envs` environments of it.
     /// `overrides` as in `Simulation.from_file`; `threads` sizes a pool of its own (default:
-    /// the shared one, as many threads as cores). Raises `ValueError` for `n_envs = 0`.
+    /// the shared one, as many threads as cores). Raises `ValueError` for `n_envs` outside
+    /// 1 ..= 2²⁰ or `threads` outside 1 ..= 1 024.
     #[new]
     #[pyo3(signature = (scenario, n_envs, seed=0, overrides=None, threads=None))]
     fn new(
@@ -66,11 +73,11 @@ impl PyVecSimulation {
         overrides: Option<&Bound<'_, PyDict>>,
         threads: Option<usize>,
     ) -> PyResult<Self> {
-        if n_envs == 0 {
-            return Err(PyValueError::new_err("n_envs: expected at least 1, got 0"));
+        if !(1..=N_ENVS_MAX).contains(&n_envs) {
+            return Err(PyValueError::new_err(format!("n_envs: expected 1 to {N_ENVS_MAX}, got {n_envs}")));
         }
-        if threads == Some(0) {
-            return Err(PyValueError::new_err("threads: expected at least 1, got 0"));
+        if let Some(t) = threads.filter(|t| !(1..=THREADS_MAX).contains(t)) {
+            return Err(PyValueError::new_err(format!("threads: expected 1 to {THREADS_MAX}, got {t}")));
         }
         let pairs = override_pairs(overrides)?;
         let scenario = py

@@ -9,6 +9,7 @@ use base64::engine::general_purpose::STANDARD as BASE64;
 use super::message::{Grid, LinePrimitive, SceneUpdate};
 use super::writer::GRID_FIELDS;
 use super::{METADATA, topic};
+use crate::input::MAX_INPUT_BYTES;
 use crate::render::{Disc, Link, Map, MapCell, Scene};
 use crate::scenario::Scenario;
 
@@ -41,7 +42,7 @@ impl Reading {
 impl Recording {
     /// Reads the recording at `path`.
     pub fn read(path: &Path) -> Result<Self, super::RecordError> {
-        let bytes = std::fs::read(path).map_err(|source| super::RecordError::Io { path: path.into(), source })?;
+        let bytes = crate::input::read(path).map_err(|source| super::RecordError::Io { path: path.into(), source })?;
         Self::from_bytes(&bytes, path)
     }
 
@@ -60,11 +61,19 @@ impl Recording {
             });
         }
         let mut metadata = BTreeMap::new();
+        // This reader yields chunks whole; the message stream below decompresses them into
+        // buffers of the size their headers claim, which a damaged file can make absurd.
         for record in mcap::read::LinearReader::new(bytes).map_err(|e| r.mcap(e))? {
-            if let mcap::records::Record::Metadata(m) = record.map_err(|e| r.mcap(e))?
-                && m.name == METADATA
-            {
-                metadata = m.metadata;
+            match record.map_err(|e| r.mcap(e))? {
+                mcap::records::Record::Metadata(m) if m.name == METADATA => metadata = m.metadata,
+                mcap::records::Record::Chunk { header, .. } if header.uncompressed_size > MAX_INPUT_BYTES => {
+                    return Err(r.format(format!(
+                        "damaged: a chunk claims {} bytes uncompressed, more than the {MAX_INPUT_BYTES} a \
+                         recording may hold",
+                        header.uncompressed_size
+                    )));
+                }
+                _ => {}
             }
         }
         let goal = metadata
@@ -75,17 +84,27 @@ impl Recording {
         let mut out = Recording { metadata, map: None, frames: Vec::new(), counts: BTreeMap::new() };
         let mut path_ahead: Vec<[f64; 2]> = Vec::new();
         let mut last_time = None;
-        for message in mcap::MessageStream::new(bytes).map_err(|e| r.mcap(e))? {
-            let message = message.map_err(|e| r.mcap(e))?;
-            let topic = message.channel.topic.as_str();
+        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+        for record in records(bytes) {
+            let (header, data) = match record.map_err(|e| r.mcap(e))? {
+                mcap::records::Record::Channel(c) => {
+                    topics.insert(c.id, c.topic);
+                    continue;
+                }
+                mcap::records::Record::Message { header, data } => (header, data),
+                _ => continue,
+            };
+            let Some(topic) = topics.get(&header.channel_id).map(String::as_str) else {
+                return Err(r.mcap(mcap::McapError::UnknownChannel(header.sequence, header.channel_id)));
+            };
             *out.counts.entry(topic.to_string()).or_insert(0) += 1;
-            let t = message.log_time;
+            let t = header.log_time;
             let at = |what: &str| format!("{topic} at {:.3} s: {what}", t as f64 * 1e-9);
             if last_time.is_some_and(|l| t < l) {
                 return Err(r.format(at("log time goes backwards")));
             }
             last_time = Some(t);
-            let data = message.data.as_ref();
+            let data = data.as_ref();
             match topic {
                 topic::WORLD => {
                     let grid: Grid = serde_json::from_slice(data).map_err(|e| r.format(at(&e.to_string())))?;
@@ -144,6 +163,33 @@ impl Recording {
     pub fn scenario_toml(&self) -> Option<&str> {
         self.metadata.get("scenario").map(String::as_str)
     }
+}
+
+/// Every record of the MCAP file `bytes`, chunks unpacked, as the `mcap` crate's message
+/// stream reads them, but with every record's length bounded by [`MAX_INPUT_BYTES`]: that
+/// stream trusts the lengths of the records inside a chunk, and allocates what a damaged
+/// file claims.
+fn records(mut bytes: &[u8]) -> impl Iterator<Item = mcap::McapResult<mcap::records::Record<'static>>> + '_ {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let limit = usize::try_from(MAX_INPUT_BYTES).unwrap_or(usize::MAX);
+    let mut reader = LinearReader::new_with_options(LinearReaderOptions::default().with_record_length_limit(limit));
+    std::iter::from_fn(move || {
+        while let Some(event) = reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let n = need.min(bytes.len());
+                    reader.insert(n).copy_from_slice(&bytes[..n]);
+                    reader.notify_read(n);
+                    bytes = &bytes[n..];
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(mcap::read::parse_record(opcode, data).map(mcap::records::Record::into_owned));
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    })
 }
 
 /// What the robots are, once a recording (metadata `team`): `kinds` has `h` (holonomic) or

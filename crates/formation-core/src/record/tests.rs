@@ -164,6 +164,48 @@ fn unwritable_targets_and_foreign_files_are_errors() {
         let e = Recording::from_bytes(&bytes[..cut], &dir.join("cut.mcap")).unwrap_err();
         assert!(e.to_string().contains("cut.mcap: truncated"), "cut at {cut}: {e}");
     }
+    // A chunk whose header claims an absurd uncompressed size is refused before anything
+    // is allocated for it: the size field of every chunk record (opcode 0x06, body:
+    // start time, end time, uncompressed size, ...) set to 2^63 + 1.
+    let mut damaged = bytes.clone();
+    let (mut at, mut chunks) = (mcap::MAGIC.len(), 0);
+    while at + 9 <= damaged.len() - mcap::MAGIC.len() {
+        let len = u64::from_le_bytes(damaged[at + 1..at + 9].try_into().unwrap()) as usize;
+        if damaged[at] == 0x06 {
+            damaged[at + 9 + 16..at + 9 + 24].copy_from_slice(&((1u64 << 63) + 1).to_le_bytes());
+            chunks += 1;
+        }
+        at += 9 + len;
+    }
+    assert!(chunks > 0, "the recording has no chunk to damage");
+    let e = Recording::from_bytes(&damaged, &dir.join("damaged.mcap")).unwrap_err().to_string();
+    assert!(e.contains("damaged.mcap: damaged: a chunk claims 9223372036854775809 bytes"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Damaged recordings (a few bytes anywhere overwritten) read as an error or as a
+/// recording, never as a crash: among them are records whose length, inside a compressed
+/// chunk, claims exabytes.
+#[test]
+fn damaged_recordings_are_errors_not_crashes() {
+    use rand::{RngExt, SeedableRng};
+    let dir = scratch("damaged");
+    let path = dir.join("run.mcap");
+    record_run(&path, 300, 10);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    let mut too_long = 0;
+    for _ in 0..3000 {
+        let mut damaged = bytes.clone();
+        for _ in 0..rng.random_range(1..=4) {
+            let at = rng.random_range(0..damaged.len());
+            damaged[at] = rng.random();
+        }
+        if let Err(e) = Recording::from_bytes(&damaged, &path) {
+            too_long += usize::from(e.to_string().contains("exceeds limit"));
+        }
+    }
+    assert!(too_long > 0, "no damaged length was read: the test does not reach the bound");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -10,7 +10,8 @@ use crate::error::{ScenarioError, WITH_OVERRIDES};
 impl Scenario {
     /// Reads, overrides and validates a scenario file; relative paths resolve against its folder.
     pub fn from_file(path: &Path, overrides: &[(String, String)]) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { path: path.into(), source })?;
+        let text =
+            crate::input::read_to_string(path).map_err(|source| ScenarioError::Io { path: path.into(), source })?;
         let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         Self::from_toml(&text, &path.display().to_string(), &base, overrides)
     }
@@ -160,7 +161,18 @@ fn parse_or_unknown(file: &str, line: Option<usize>, message: String, near: Opti
 }
 
 fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
+    // serde names the Rust type a table is read into ("expected struct SimConfig").
+    let mut words: Vec<&str> = Vec::new();
+    let mut it = s.split_whitespace().peekable();
+    while let Some(w) = it.next() {
+        if w == "struct" && words.last() == Some(&"expected") && it.peek().is_some() {
+            it.next();
+            words.extend(["a", "table"]);
+        } else {
+            words.push(w);
+        }
+    }
+    words.join(" ")
 }
 
 #[cfg(test)]
@@ -241,6 +253,41 @@ mod tests {
         assert!(e.contains("wrld"), "{e}");
         let e = parse("[robots]\nradius = 1\n", &[]).unwrap_err().to_string();
         assert!(e.contains("world"), "{e}");
+    }
+
+    #[test]
+    fn points_and_pairs_have_exactly_two_elements() {
+        let map = "[world]\nmap = \"a.png\"\n";
+        let ok = format!("{map}[team]\nleader = [1.0, 2.0]\nfollowers = [[3.0, 2.0]]\n");
+        assert_eq!(parse(&ok, &[]).unwrap().team.unwrap().leader, [1.0, 2.0]);
+        for (extra, line) in [
+            ("[team]\nleader = [1.0, 2.0, 77.0]\nfollowers = 0\n", 4),
+            ("[team]\nleader = [1.0]\nfollowers = 0\n", 4),
+            ("[team]\nleader = [1.0, 2.0]\nfollowers = [[3.0, 2.0], [3.0, 2.0, 5.0]]\n", 5),
+            ("[leader]\npath = [[5.0, 2.0], [5.0, 2.0, 9.0]]\n", 4),
+            ("[links]\npairs = [[0, 1, 1]]\n", 4),
+            ("[goal]\ncenter = [5.0, 2.0, 1.0]\nradius = 1.0\n", 4),
+        ] {
+            let e = parse(&format!("{map}{extra}"), &[]).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("s.toml:{line}:")) && e.contains("expected an array of length 2"), "{e}");
+        }
+        let sphere = "[world]\nboundary = { center = [0.0, 0.0, 9.0], radius = 10.0 }\n";
+        let e = parse(sphere, &[]).unwrap_err().to_string();
+        assert!(e.contains("invalid length 3, expected an array of length 2"), "{e}");
+        let disc = "[world]\nboundary = { center = [0.0, 0.0], radius = 10.0 }\n\
+                    [[obstacles.disc]]\ncenter = [1.0]\nradius = 1.0\n";
+        assert!(parse(disc, &[]).unwrap_err().to_string().contains("invalid length 1"));
+        // Through an override as well.
+        let e = parse(&ok, &[("team.leader", "[1.0, 2.0, 3.0]")]).unwrap_err().to_string();
+        assert!(e.contains("team.leader") && e.contains("expected an array of length 2"), "{e}");
+    }
+
+    #[test]
+    fn a_table_replaced_by_a_value_is_named_without_rust_types() {
+        let e = parse("[world]\nmap = \"a.png\"\n", &[("sim", "3")]).unwrap_err().to_string();
+        assert!(e.contains("expected a table") && !e.contains("struct"), "{e}");
+        let e = parse("sim = 3\n[world]\nmap = \"a.png\"\n", &[]).unwrap_err().to_string();
+        assert!(e.contains("expected a table") && !e.contains("SimConfig"), "{e}");
     }
 
     #[test]

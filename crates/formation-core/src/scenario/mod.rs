@@ -4,6 +4,7 @@
 //! [`Scenario::validate`] rejects impossible values naming the dotted key. The keys are
 //! documented for users in `worlds/README.md`.
 
+mod arrays;
 mod load;
 mod validate;
 
@@ -112,6 +113,7 @@ pub struct WorldConfig {
 #[serde(deny_unknown_fields)]
 pub struct DiscConfig {
     /// Centre (m).
+    #[serde(deserialize_with = "arrays::exact")]
     pub center: [f64; 2],
     /// Radius (m).
     pub radius: f64,
@@ -310,6 +312,7 @@ pub struct LeaderConfig {
     /// Robot or virtual point.
     pub kind: LeaderKind,
     /// Waypoints (m); empty: the leader stays put.
+    #[serde(deserialize_with = "arrays::exact_each")]
     pub path: Vec<[f64; 2]>,
     /// Cruise speed along the path (m/s).
     pub speed: f64,
@@ -371,7 +374,7 @@ pub struct LinksConfig {
     pub levels: Vec<LevelConfig>,
     /// An explicit link graph (section 6.1, Figure 6.2): pairs of robot indices (0 = the
     /// leader, followers 1…n). When given, exactly these pairs are linked.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(skip_serializing_if = "Vec::is_empty", deserialize_with = "arrays::exact_each")]
     pub pairs: Vec<[usize; 2]>,
     /// What pairs without a link feel.
     pub unlinked: Unlinked,
@@ -725,7 +728,7 @@ impl<'de> Deserialize<'de> for Followers {
                     .and_then(|v| self.visit_u64(v))
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Followers, A::Error> {
-                Vec::<[f64; 2]>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(Followers::List)
+                arrays::exact_each(serde::de::value::SeqAccessDeserializer::new(seq)).map(Followers::List)
             }
         }
         d.deserialize_any(Visitor)
@@ -737,6 +740,7 @@ impl<'de> Deserialize<'de> for Followers {
 #[serde(deny_unknown_fields)]
 pub struct TeamConfig {
     /// The leader's start (m).
+    #[serde(deserialize_with = "arrays::exact")]
     pub leader: [f64; 2],
     /// Followers.
     pub followers: Followers,
@@ -753,6 +757,7 @@ pub struct TeamConfig {
 #[serde(deny_unknown_fields)]
 pub struct GoalConfig {
     /// Centre (m).
+    #[serde(deserialize_with = "arrays::exact")]
     pub center: [f64; 2],
     /// Radius (m).
     pub radius: f64,

@@ -2,11 +2,16 @@
 //! built from a valid scenario cannot fail.
 
 use super::{LinkConfig, PairKernel, RobotOverride, Scenario};
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, number};
 use crate::potential::PotentialKind;
+use crate::world::MAX_GRID_CELLS;
 
 /// Colours a `[robots.groups.*]` table may name: the leader's, the followers', the groups'.
 const GROUP_NAMES: [&str; 7] = ["red", "green", "blue", "yellow", "cyan", "magenta", "orange"];
+
+/// Most entries the leader's track log may hold (it is allocated whole; the thesis' runs
+/// keep a few thousand).
+const MAX_LOG_LEN: usize = 10_000_000;
 
 struct Checker<'a> {
     file: &'a str,
@@ -17,15 +22,15 @@ impl Checker<'_> {
         ScenarioError::Invalid { file: self.file.to_string(), key: key.to_string(), message: message.into() }
     }
     fn finite(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
-        if v.is_finite() { Ok(()) } else { Err(self.fail(key, format!("must be a finite number (got {v})"))) }
+        if v.is_finite() { Ok(()) } else { Err(self.fail(key, format!("must be a finite number (got {})", number(v)))) }
     }
     fn positive(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
         self.finite(key, v)?;
-        if v > 0.0 { Ok(()) } else { Err(self.fail(key, format!("must be > 0 (got {v})"))) }
+        if v > 0.0 { Ok(()) } else { Err(self.fail(key, format!("must be > 0 (got {})", number(v)))) }
     }
     fn non_negative(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
         self.finite(key, v)?;
-        if v >= 0.0 { Ok(()) } else { Err(self.fail(key, format!("must be >= 0 (got {v})"))) }
+        if v >= 0.0 { Ok(()) } else { Err(self.fail(key, format!("must be >= 0 (got {})", number(v)))) }
     }
     fn point(&self, key: &str, p: [f64; 2]) -> Result<(), ScenarioError> {
         self.finite(&format!("{key}[0]"), p[0])?;
@@ -40,7 +45,7 @@ impl Checker<'_> {
             self.finite(&k("alpha"), v)?;
             if !(v > 0.0 && v <= 1.0) {
                 let why = "L = alpha * radius must be > 0, or A of eq. 2.28 is singular";
-                return Err(self.fail(&k("alpha"), format!("must be in (0, 1]: {why} (got {v})")));
+                return Err(self.fail(&k("alpha"), format!("must be in (0, 1]: {why} (got {})", number(v))));
             }
         }
         for (name, v) in [("mass", o.mass), ("inertia", o.inertia)] {
@@ -62,7 +67,9 @@ impl Checker<'_> {
         self.positive(&format!("{key}.d0"), l.d0)?;
         self.positive(&format!("{key}.d1"), l.d1)?;
         if l.d1 <= l.d0 {
-            return Err(self.fail(&format!("{key}.d1"), format!("must be > d0 = {} (got {})", l.d0, l.d1)));
+            return Err(
+                self.fail(&format!("{key}.d1"), format!("must be > d0 = {} (got {})", number(l.d0), number(l.d1)))
+            );
         }
         if let Some(b) = l.bump {
             self.finite(&format!("{key}.bump.a"), b.a)?;
@@ -70,7 +77,7 @@ impl Checker<'_> {
             if !(0.0 < b.a && b.a < b.b && b.b <= l.d1) {
                 return Err(self.fail(
                     &format!("{key}.bump"),
-                    format!("needs 0 < a < b <= d1 = {} (got a = {}, b = {})", l.d1, b.a, b.b),
+                    format!("needs 0 < a < b <= d1 = {} (got a = {}, b = {})", number(l.d1), number(b.a), number(b.b)),
                 ));
             }
         }
@@ -91,6 +98,29 @@ impl Scenario {
             (None, Some(b)) => {
                 c.point("world.boundary.center", b.center)?;
                 c.positive("world.boundary.radius", b.radius)?;
+                // The sphere world is rasterised (for the sonar and the figures) at the resolution.
+                let side = 2.0 * b.radius / self.world.resolution;
+                if side * side > MAX_GRID_CELLS as f64 {
+                    return Err(c.fail(
+                        "world.resolution",
+                        format!(
+                            "a boundary of radius {} at {} m a cell is a grid of {} cells, more than {MAX_GRID_CELLS}",
+                            number(b.radius),
+                            number(self.world.resolution),
+                            number(side.ceil() * side.ceil())
+                        ),
+                    ));
+                }
+                if side < 2.0 {
+                    return Err(c.fail(
+                        "world.resolution",
+                        format!(
+                            "must be at most the boundary's radius {} (got {}): the grid would have no cell inside",
+                            number(b.radius),
+                            number(self.world.resolution)
+                        ),
+                    ));
+                }
             }
             (Some(_), None) => {}
         }
@@ -113,7 +143,7 @@ impl Scenario {
             if let Some(k) = l.k {
                 c.finite(key, k)?;
                 if k < 1.0 {
-                    return Err(c.fail(key, format!("must be >= 1 (got {k})")));
+                    return Err(c.fail(key, format!("must be >= 1 (got {})", number(k))));
                 }
             }
         }
@@ -198,7 +228,7 @@ impl Scenario {
         c.non_negative("sonar.noise_std", self.sonar.noise_std)?;
         c.non_negative("sonar.beam_deg", self.sonar.beam_deg)?;
         if self.sonar.beam_deg >= 360.0 {
-            return Err(c.fail("sonar.beam_deg", format!("must be < 360 (got {})", self.sonar.beam_deg)));
+            return Err(c.fail("sonar.beam_deg", format!("must be < 360 (got {})", number(self.sonar.beam_deg))));
         }
         let o = &self.obstacles;
         c.non_negative("obstacles.eta", o.eta)?;
@@ -208,13 +238,14 @@ impl Scenario {
         c.finite("random.min", self.random.min)?;
         c.finite("random.max", self.random.max)?;
         if self.random.min > self.random.max {
-            return Err(
-                c.fail("random.min", format!("must be <= random.max = {} (got {})", self.random.max, self.random.min))
-            );
+            return Err(c.fail(
+                "random.min",
+                format!("must be <= random.max = {} (got {})", number(self.random.max), number(self.random.min)),
+            ));
         }
         let t = &self.tracking;
-        if t.log_len == 0 {
-            return Err(c.fail("tracking.log_len", "must be >= 1"));
+        if !(1..=MAX_LOG_LEN).contains(&t.log_len) {
+            return Err(c.fail("tracking.log_len", format!("must be 1 to {MAX_LOG_LEN} (got {})", t.log_len)));
         }
         c.non_negative("tracking.log_spacing", t.log_spacing)?;
         for (key, v) in
@@ -222,11 +253,14 @@ impl Scenario {
         {
             c.finite(key, v)?;
             if !(-1.0..=1.0).contains(&v) {
-                return Err(c.fail(key, format!("is a cosine and must lie in [-1, 1] (got {v})")));
+                return Err(c.fail(key, format!("is a cosine and must lie in [-1, 1] (got {})", number(v))));
             }
         }
         c.positive("tracking.gain", t.gain)?;
         let s = &self.sim;
+        if s.steps == 0 {
+            return Err(c.fail("sim.steps", "must be >= 1"));
+        }
         c.positive("sim.dt", s.dt)?;
         c.non_negative("sim.kappa", s.kappa)?;
         c.non_negative("sim.f_max", s.f_max)?;
@@ -333,9 +367,37 @@ mod tests {
                 "s.toml:4: unknown variant `rl`, expected one of `apf`, `apf+action`, `action`",
             ),
             ("[observation]\nneighbours = -1", "s.toml:4: invalid value: integer `-1`, expected usize"),
+            // Sizes no machine holds, and a run of no step.
+            ("[sim]\nsteps = 0", "sim.steps: must be >= 1"),
+            ("[tracking]\nlog_len = 0", "tracking.log_len: must be 1 to 10000000 (got 0)"),
+            ("[tracking]\nlog_len = 100000000000", "tracking.log_len: must be 1 to 10000000 (got 100000000000)"),
+            ("[tracking]\nlog_len = 9223372036854775807", "tracking.log_len"),
+            // Numbers as written, in exponent form where they would run on.
+            ("[sim]\ndt = -1e300", "sim.dt: must be > 0 (got -1e300)"),
+            ("[sim]\ndt = -0.25", "sim.dt: must be > 0 (got -0.25)"),
+            ("[robots]\nradius = -1e-300", "robots.radius: must be > 0 (got -1e-300)"),
         ] {
             let e = error_of(extra);
             assert!(e.contains(key), "{extra:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_sphere_world_is_a_grid_of_some_cells_and_not_too_many() {
+        let sphere = |radius: f64, resolution: f64| {
+            let text = format!(
+                "[world]\nresolution = {resolution:e}\nboundary = {{ center = [0.0, 0.0], radius = {radius:e} }}\n"
+            );
+            Scenario::from_toml(&text, "s.toml", Path::new("."), &[])
+        };
+        assert!(sphere(10.0, 0.1).is_ok());
+        for (radius, resolution) in [(1e4, 0.1), (10.0, 1e-6), (1e300, 0.1)] {
+            let e = sphere(radius, resolution).unwrap_err().to_string();
+            assert!(e.contains("world.resolution") && e.contains(&format!("more than {MAX_GRID_CELLS}")), "{e}");
+        }
+        for (radius, resolution) in [(10.0, 1e300), (10.0, 10.5)] {
+            let e = sphere(radius, resolution).unwrap_err().to_string();
+            assert!(e.contains("world.resolution: must be at most the boundary's radius"), "{e}");
         }
     }
 }

@@ -8,7 +8,7 @@ use rand_pcg::Pcg64;
 use super::measure::Measurements;
 use super::neighbours::NeighbourGrid;
 use super::{Model, Run, Scratch, Simulation, State, StepParams};
-use crate::error::{Error, ScenarioError, WorldError};
+use crate::error::{Error, ScenarioError, WorldError, fixed, number};
 use crate::leader::LeaderDriver;
 use crate::navigation::{Disc, NavigationFunction, SphereWorld};
 use crate::potential::PotentialKind;
@@ -116,13 +116,29 @@ impl Model {
                 continue;
             }
             let r = specs[i].body.radius;
+            let ([x0, y0], [x1, y1]) = (world.grid.origin(), world.grid.upper());
+            // The clearance is to the map's obstacles and edges, right from a centre inside
+            // the map; from one outside it, nothing need be near.
+            let inside = (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]);
             let clearance = world.clearance(*p);
-            if clearance < r {
+            if !inside || clearance < r {
                 let who = if i == 0 { "the leader".to_string() } else { format!("follower {i}") };
-                let message = format!(
-                    "{who} at ({:.3}, {:.3}) m overlaps an obstacle or the map edge (clearance {clearance:.3} m < radius {r} m)",
-                    p[0], p[1]
-                );
+                let at = format!("{who} at ({}, {}) m", fixed(p[0], 3), fixed(p[1], 3));
+                let message = if inside {
+                    format!(
+                        "{at} overlaps an obstacle or the map edge (clearance {} m < radius {} m)",
+                        fixed(clearance, 3),
+                        number(r)
+                    )
+                } else {
+                    format!(
+                        "{at} is outside the map, which spans [{}, {}] x [{}, {}] m",
+                        fixed(x0, 3),
+                        fixed(x1, 3),
+                        fixed(y0, 3),
+                        fixed(y1, 3)
+                    )
+                };
                 return Err(match source {
                     Source::Pixel(x, y) => WorldError::Pixel { path: map_path.clone(), x: *x, y: *y, message }.into(),
                     Source::Key(key) => fail(key, message),
@@ -137,7 +153,7 @@ impl Model {
         if kappa * dt >= 2.0 {
             warnings.push(format!(
                 "sim.kappa * sim.dt = {} >= 2: the damping overshoots every step and the run is unstable (it stays finite, but means nothing)",
-                kappa * dt
+                number(kappa * dt)
             ));
         }
         if let Some((k, o)) =

@@ -102,7 +102,7 @@ pub struct Bitmap {
 
 /// Loads a PNG, BMP or PPM/PGM bitmap at `resolution` metres per pixel.
 pub fn load_bitmap(path: &Path, resolution: f64, palette: &Palette) -> Result<Bitmap, WorldError> {
-    let bytes = std::fs::read(path).map_err(|source| WorldError::Io { path: path.into(), source })?;
+    let bytes = crate::input::read(path).map_err(|source| WorldError::Io { path: path.into(), source })?;
     let img = image::load_from_memory(&bytes)
         .map_err(|e| WorldError::Format {
             path: path.into(),

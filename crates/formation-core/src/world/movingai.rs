@@ -60,7 +60,7 @@ pub fn load_movingai_map(path: &Path, resolution: f64) -> Result<RawGrid, WorldE
             path.display()
         )));
     }
-    let bytes = std::fs::read(path).map_err(|source| WorldError::Io { path: path.to_path_buf(), source })?;
+    let bytes = crate::input::read(path).map_err(|source| WorldError::Io { path: path.to_path_buf(), source })?;
     parse_map(path, &bytes, resolution)
 }
 
@@ -221,7 +221,7 @@ const SCEN_FIELDS: [&str; 9] =
 ///   that does not have nine fields, a field that is not a number of the right kind, or a start
 ///   or goal outside the map.
 pub fn load_movingai_scen(path: &Path) -> Result<Vec<ScenEntry>, WorldError> {
-    let bytes = std::fs::read(path).map_err(|source| WorldError::Io { path: path.to_path_buf(), source })?;
+    let bytes = crate::input::read(path).map_err(|source| WorldError::Io { path: path.to_path_buf(), source })?;
     parse_scen(path, &bytes)
 }
 

@@ -56,13 +56,14 @@ const YAW_TOLERANCE: f64 = 1e-9;
 ///   missing key; naming the image file (and the header line, where there is one) for a bad or
 ///   unsupported PGM header, a pixel value above `maxval` or a truncated raster.
 pub fn load_ros_map(yaml_path: &Path) -> Result<RawGrid, WorldError> {
-    let bytes = std::fs::read(yaml_path).map_err(|source| WorldError::Io { path: yaml_path.to_path_buf(), source })?;
+    let bytes =
+        crate::input::read(yaml_path).map_err(|source| WorldError::Io { path: yaml_path.to_path_buf(), source })?;
     let text = decode_utf8(yaml_path, &bytes)?;
     let doc = parse_flat_yaml(yaml_path, text)?;
     let meta = MapMeta::from_doc(yaml_path, &doc)?;
 
     let image_path = resolve_image(yaml_path, &meta.image);
-    let image_bytes = std::fs::read(&image_path).map_err(|e| {
+    let image_bytes = crate::input::read(&image_path).map_err(|e| {
         format_err(yaml_path, Some(meta.image_line), format!("image `{}` ({}): {e}", meta.image, image_path.display()))
     })?;
     let pgm = match image_bytes.get(..2) {
