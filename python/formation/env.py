@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 import tomllib
 from collections.abc import Mapping
 from typing import Any
@@ -66,6 +67,9 @@ ACTION_MODES = ("action", "apf+action")
 #: The action bound (N) when the engine does not saturate (``sim.f_max = 0``): the default f_max.
 UNSATURATED_BOUND = 40.0
 
+# The most bytes a scenario file may have (the engine's own bound on input files).
+_MAX_INPUT_BYTES = 1 << 30
+
 _Float64Array = npt.NDArray[np.float64]
 _NOT_RUNNING = "step() before reset() or after the episode ended: call reset()"
 
@@ -74,9 +78,13 @@ def _scenario_mode(path: str) -> Any:
     """``control.mode`` of the scenario file, ``None`` when absent or the file does not read
     (then ``VecSimulation`` says what is wrong with it)."""
     try:
+        # A regular file of a readable size only: a pipe or a device would never end.
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > _MAX_INPUT_BYTES:
+            return None
         with open(path, "rb") as f:
             control = tomllib.load(f).get("control")
-    except (OSError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return None
     return control.get("mode") if isinstance(control, dict) else None
 

@@ -49,6 +49,7 @@ goal, …) and the metrics of error rows are ``None`` (``NaN`` in a DataFrame).
 from __future__ import annotations
 
 import itertools
+import math
 import numbers
 import os
 import tomllib
@@ -65,7 +66,10 @@ from formation._formation import (
     UnknownKeyError,
 )
 
-__all__ = ["METRIC_NAMES", "sweep"]
+__all__ = ["METRIC_NAMES", "RUNS_MAX", "sweep"]
+
+#: The most runs (points × seeds) one sweep holds, as the CLI's ``sweep``.
+RUNS_MAX = 1_000_000
 
 #: What a run that the scenario refuses raises: an error row, not a failed sweep.
 _RUN_ERRORS = (FormationError, ValueError, TypeError, OverflowError, OSError)
@@ -171,21 +175,25 @@ def sweep(
     pandas is importable (or ``frame=True``), else (or ``frame=False``) a list of dicts.
 
     Raises ``ScenarioError`` (a ``ValueError``) before any run for a scenario that does not
-    load, a grid key that is no scenario key or a value it refuses when set alone, ``ValueError`` for empty value lists or
-    ``seeds < 1``, ``TypeError`` for an executor of another kind.
+    load, a grid key that is no scenario key or a value it refuses when set alone, ``ValueError`` for empty value lists,
+    ``seeds < 1`` or more than :data:`RUNS_MAX` runs, ``TypeError`` for an executor of another kind.
     """
     path = os.path.abspath(os.fspath(scenario))
     grid = dict(grid or {})
     if isinstance(seeds, bool) or not isinstance(seeds, numbers.Integral) or seeds < 1:
         raise ValueError(f"seeds: expected an integer >= 1, got {seeds!r}")
-    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or steps < 0):
-        raise ValueError(f"steps: expected an integer >= 0 or None, got {steps!r}")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or steps < 1):
+        raise ValueError(f"steps: expected an integer >= 1 or None, got {steps!r}")
     for key in grid:
         if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
             raise ValueError(f"grid keys must be dotted scenario keys, got {key!r}")
     if steps is not None and "sim.steps" in grid:
         raise ValueError("steps and grid['sim.steps']: give one of them")
     axes = {key: _values(key, v) for key, v in grid.items()}
+    runs = math.prod(len(v) for v in axes.values()) * int(seeds)
+    if runs > RUNS_MAX:
+        sizes = " x ".join(str(len(v)) for v in axes.values()) or "1"
+        raise ValueError(f"grid and seeds: {sizes} points x {seeds} seeds is more than {RUNS_MAX} runs in one sweep")
     fixed: dict[str, Any] = {} if steps is None else {"sim.steps": int(steps)}
 
     # Bad input before any run: the scenario as given must load, every key must exist.

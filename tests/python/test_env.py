@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -91,7 +94,7 @@ def test_vec_errors():
     with pytest.raises(ValueError, match="n_envs"):
         formation.VecSimulation(str(TEST08), 0, overrides=ACTION)
     # Sizes no machine holds are refused before anything is allocated.
-    with pytest.raises(ValueError, match="n_envs: expected 1 to 1048576, got 1000000000000"):
+    with pytest.raises(ValueError, match="n_envs: expected 1 to 65536, got 1000000000000"):
         formation.VecSimulation(str(TEST08), 10**12, overrides=ACTION)
     for threads in (0, 10**5):
         with pytest.raises(ValueError, match="threads: expected 1 to 1024"):
@@ -269,6 +272,18 @@ def test_parallel_bad_actions():
         ParallelEnv(TEST08, overrides={"control.mode": "apf"})
     with pytest.raises(ValueError, match="render_mode"):
         ParallelEnv(TEST08, render_mode="human")
+
+
+def test_wrappers_refuse_files_that_never_end(tmp_path: Path):
+    # The wrappers read the scenario's control.mode before the engine loads it: a pipe or a
+    # device must not hang that read. In a child process, so that a hang fails the test.
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    for path in (fifo, Path("/dev/zero")):
+        code = f"from formation.env import GymEnv\ntry:\n    GymEnv({str(path)!r})\nexcept OSError as e:\n    print(e)\n"
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0, run.stderr
+        assert "not a regular file" in run.stdout, run.stdout
 
 
 # ---- GymEnv -------------------------------------------------------------------------------

@@ -103,6 +103,30 @@ def test_scenario_is_a_directory(tmp_path: Path):
         Simulation.from_file(tmp_path)
 
 
+def test_containers_that_hold_themselves_are_refused(tiny_world: Path):
+    # Without a bound on the nesting these overflow the native stack (a crash, no traceback).
+    d: dict = {"world": {"map": "tiny.png"}}
+    d["sim"] = d
+    with pytest.raises(ValueError, match=r"^sim\.sim\.sim.*: nested more than 32 deep"):
+        Simulation.from_dict(d, base_dir=tiny_world.parent)
+    loop: list = []
+    loop.append(loop)
+    with pytest.raises(ValueError, match=r"leader\.path\[0\]\[0\].*nested more than 32 deep"):
+        Simulation.from_file(tiny_world, overrides={"leader.path": loop})
+    deep: dict = {}
+    for _ in range(10_000):
+        deep = {"a": deep}
+    with pytest.raises(ValueError, match="nested more than 32 deep"):
+        Simulation.from_dict({"world": {"map": "tiny.png"}, "sim": deep}, base_dir=tiny_world.parent)
+
+
+def test_control_bytes_in_messages_are_escaped(tiny_world: Path):
+    with pytest.raises(ScenarioError) as info:
+        Simulation.from_file(tiny_world, overrides={"sim.kernel": "fa\x1bst\x07"})
+    message = str(info.value)
+    assert "\\u{1b}" in message and not any(c < " " for c in message), repr(message)
+
+
 def test_bad_pixel_colour(tiny_world: Path):
     px = tiny_pixels()
     px[7][33] = (10, 20, 200)

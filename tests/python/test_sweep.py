@@ -143,6 +143,15 @@ def test_bad_values_are_refused_like_the_cli(cli: Path, tmp_path: Path) -> None:
     assert run.returncode == 2 and "sim.dt=-1" in run.stderr
 
 
+def test_sweeps_too_big_to_hold_are_refused_before_any_run() -> None:
+    with pytest.raises(ValueError, match=r"2 points x 1000000000000 seeds is more than 1000000 runs"):
+        formation.sweep(TEST08, grid={"sim.kappa": [1.0, 2.0]}, seeds=10**12, frame=False)
+    with pytest.raises(ValueError, match=r"1001 x 1000 points x 1 seeds"):
+        formation.sweep(TEST08, grid={"sim.kappa": range(1001), "sim.dt": range(1, 1001)}, frame=False)
+    with pytest.raises(ValueError, match=r"steps: expected an integer >= 1"):
+        formation.sweep(TEST08, steps=0, frame=False)
+
+
 def test_impossible_combinations_are_error_rows_like_the_cli(cli: Path, tmp_path: Path) -> None:
     grid = {"links.vehicle.d0": [5, 50], "links.vehicle.d1": [100, 20], "sim.steps": [20]}
     rows = formation.sweep(TEST08, grid=grid, seeds=2, frame=False)

@@ -17,6 +17,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Args, Parser, Subcommand};
+use formation_core::error::printable;
 
 /// Multi-robot formation control with artificial potential fields.
 #[derive(Debug, Parser)]
@@ -111,12 +112,6 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| Failure::Other(anyhow::anyhow!("cannot start the thread pool: {e}")))
-}
-
-/// `message` on one line that a terminal shows as written: control characters (bytes of a
-/// binary file quoted in an error, a newline) escaped.
-fn printable(message: &str) -> String {
-    message.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 fn main() -> ExitCode {

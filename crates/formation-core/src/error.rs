@@ -63,6 +63,12 @@ pub fn number(v: f64) -> String {
     if a == 0.0 || !v.is_finite() || (1e-5..1e9).contains(&a) { format!("{v}") } else { format!("{v:e}") }
 }
 
+/// `message` on one line that a terminal shows as written: control characters (bytes of a
+/// binary file quoted in an error, a newline) escaped.
+pub fn printable(message: &str) -> String {
+    message.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
+}
+
 /// `v` with `decimals` decimals for a message or a summary, in exponent form beyond a
 /// billion (where fixed notation runs to hundreds of digits).
 pub fn fixed(v: f64, decimals: usize) -> String {

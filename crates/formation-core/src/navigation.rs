@@ -105,7 +105,7 @@
 
 use image::{Rgb, RgbImage};
 
-use crate::error::WorldError;
+use crate::error::{WorldError, number};
 
 /// A closed disc: the boundary of a sphere world (ρ0 about q0 in β0 of A.3) or one obstacle
 /// O_j (ρ_j about q_j in β_j of A.3).
@@ -135,7 +135,7 @@ pub struct SphereWorld {
 }
 
 fn fmt_pt(p: [f64; 2]) -> String {
-    format!("({}, {})", p[0], p[1])
+    format!("({}, {})", number(p[0]), number(p[1]))
 }
 
 fn check_disc(d: &Disc, name: &str) -> Result<(), WorldError> {
@@ -143,7 +143,7 @@ fn check_disc(d: &Disc, name: &str) -> Result<(), WorldError> {
         return Err(WorldError::Geometry(format!("{name}: centre {} is not finite", fmt_pt(d.center))));
     }
     if !(d.radius.is_finite() && d.radius > 0.0) {
-        return Err(WorldError::Geometry(format!("{name}: radius {} must be positive and finite", d.radius)));
+        return Err(WorldError::Geometry(format!("{name}: radius {} must be positive and finite", number(d.radius))));
     }
     Ok(())
 }
@@ -168,9 +168,9 @@ impl SphereWorld {
                 return Err(WorldError::Geometry(format!(
                     "{name} (centre {}, radius {}) is not inside the interior of world.boundary (centre {}, radius {})",
                     fmt_pt(o.center),
-                    o.radius,
+                    number(o.radius),
                     fmt_pt(boundary.center),
-                    boundary.radius
+                    number(boundary.radius)
                 )));
             }
             for (i, p) in obstacles[..j].iter().enumerate() {

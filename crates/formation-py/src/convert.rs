@@ -6,13 +6,28 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
+/// Deepest nesting of dicts and lists a value may have: a scenario has a few levels, and a
+/// container that holds itself would otherwise recurse until the stack overflows.
+const MAX_DEPTH: usize = 32;
+
 /// Converts a Python value to a TOML value; `key` is the dotted path, for messages.
 ///
 /// `bool`, `int`, `float`, `str`, `os.PathLike` (as a string), dicts with string keys,
-/// lists and tuples; anything with `tolist()` (NumPy arrays and scalars) is converted
-/// through it. `None` has no TOML spelling: leave the key out instead.
+/// lists and tuples, nested at most [`MAX_DEPTH`] deep; anything with `tolist()` (NumPy
+/// arrays and scalars) is converted through it. `None` has no TOML spelling: leave the key
+/// out instead.
 pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    to_toml_at(value, key, 0)
+}
+
+/// [`to_toml`] of a value `depth` containers down.
+fn to_toml_at(value: &Bound<'_, PyAny>, key: &str, depth: usize) -> PyResult<toml::Value> {
     let name = if key.is_empty() { "the value" } else { key };
+    if depth > MAX_DEPTH {
+        return Err(PyValueError::new_err(format!(
+            "{name}: nested more than {MAX_DEPTH} deep (a dict or list that contains itself?)"
+        )));
+    }
     // `bool` before `int`: in Python a bool is an int.
     if let Ok(b) = value.cast::<PyBool>() {
         return Ok(toml::Value::Boolean(b.is_true()));
@@ -30,13 +45,13 @@ pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
         return Ok(toml::Value::String(s.to_str()?.to_string()));
     }
     if let Ok(d) = value.cast::<PyDict>() {
-        return Ok(toml::Value::Table(dict_to_table(d, key)?));
+        return Ok(toml::Value::Table(table_at(d, key, depth + 1)?));
     }
     if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
         let items = value
             .try_iter()?
             .enumerate()
-            .map(|(i, item)| to_toml(&item?, &format!("{key}[{i}]")))
+            .map(|(i, item)| to_toml_at(&item?, &format!("{key}[{i}]"), depth + 1))
             .collect::<PyResult<Vec<_>>>()?;
         return Ok(toml::Value::Array(items));
     }
@@ -51,7 +66,7 @@ pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
         let plain = value.call_method0("tolist")?;
         // Guard against a `tolist` that returns an object of the same kind forever.
         if !plain.is(value) && !plain.hasattr("tolist")? {
-            return to_toml(&plain, key);
+            return to_toml_at(&plain, key, depth);
         }
     }
     let kind = value.get_type().name()?;
@@ -61,6 +76,11 @@ pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
 
 /// Converts a dict with string keys to a TOML table.
 pub fn dict_to_table(d: &Bound<'_, PyDict>, prefix: &str) -> PyResult<toml::Table> {
+    table_at(d, prefix, 0)
+}
+
+/// [`dict_to_table`] of a dict `depth` containers down.
+fn table_at(d: &Bound<'_, PyDict>, prefix: &str, depth: usize) -> PyResult<toml::Table> {
     let mut table = toml::Table::new();
     for (k, v) in d.iter() {
         let Ok(k) = k.cast::<PyString>() else {
@@ -70,7 +90,7 @@ pub fn dict_to_table(d: &Bound<'_, PyDict>, prefix: &str) -> PyResult<toml::Tabl
         };
         let k = k.to_str()?.to_string();
         let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-        table.insert(k, to_toml(&v, &path)?);
+        table.insert(k, to_toml_at(&v, &path, depth)?);
     }
     Ok(table)
 }

@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use formation_core::error::WITH_OVERRIDES;
+use formation_core::error::{WITH_OVERRIDES, printable};
 use formation_core::{Error, ScenarioError, WorldError};
 use pyo3::exceptions::{PyException, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -150,6 +150,7 @@ impl Place {
 /// An instance of one of our classes, or a plain `ValueError` before the module is set up
 /// (which cannot happen once `import` has succeeded).
 fn raise(py: Python<'_>, class: &PyOnceLock<Py<PyType>>, message: String) -> PyErr {
+    let message = printable(&message);
     match class.get(py) {
         Some(t) => PyErr::from_type(t.bind(py).clone(), message),
         None => PyValueError::new_err(message),

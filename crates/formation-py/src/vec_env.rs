@@ -15,7 +15,7 @@ use crate::convert;
 use crate::errors;
 
 /// Most environments one `VecEnv` holds (each a whole simulation).
-const N_ENVS_MAX: usize = 1 << 20;
+const N_ENVS_MAX: usize = 1 << 16;
 
 /// Most threads its own pool may have.
 const THREADS_MAX: usize = 1024;
@@ -62,7 +62,7 @@ impl PyVecSimulation {
     /// Loads `scenario` (a file path) once and builds `n_envs` environments of it.
     /// `overrides` as in `Simulation.from_file`; `threads` sizes a pool of its own (default:
     /// the shared one, as many threads as cores). Raises `ValueError` for `n_envs` outside
-    /// 1 ..= 2²⁰ or `threads` outside 1 ..= 1 024.
+    /// 1 ..= 2¹⁶ or `threads` outside 1 ..= 1 024.
     #[new]
     #[pyo3(signature = (scenario, n_envs, seed=0, overrides=None, threads=None))]
     fn new(

@@ -162,17 +162,31 @@ fn parse_or_unknown(file: &str, line: Option<usize>, message: String, near: Opti
 
 fn one_line(s: &str) -> String {
     // serde names the Rust type a table is read into ("expected struct SimConfig").
-    let mut words: Vec<&str> = Vec::new();
+    let mut words: Vec<String> = Vec::new();
     let mut it = s.split_whitespace().peekable();
     while let Some(w) = it.next() {
-        if w == "struct" && words.last() == Some(&"expected") && it.peek().is_some() {
+        if w == "struct" && words.last().is_some_and(|l| l == "expected") && it.peek().is_some() {
             it.next();
-            words.extend(["a", "table"]);
+            words.extend(["a".into(), "table".into()]);
         } else {
-            words.push(w);
+            words.push(shortened(w));
         }
     }
     words.join(" ")
+}
+
+/// Most characters of one word of a message that is quoted whole (the value of a key).
+const WORD_MAX: usize = 48;
+
+/// `word`, or its start and its length when it is longer than [`WORD_MAX`] (a 300-digit
+/// number, a long string value quoted back).
+fn shortened(word: &str) -> String {
+    let n = word.chars().count();
+    if n <= WORD_MAX {
+        return word.to_string();
+    }
+    let head: String = word.chars().take(WORD_MAX / 2).collect();
+    format!("{head}… ({n} characters)")
 }
 
 #[cfg(test)]
@@ -280,6 +294,13 @@ mod tests {
         // Through an override as well.
         let e = parse(&ok, &[("team.leader", "[1.0, 2.0, 3.0]")]).unwrap_err().to_string();
         assert!(e.contains("team.leader") && e.contains("expected an array of length 2"), "{e}");
+    }
+
+    #[test]
+    fn long_values_quoted_in_messages_are_cut() {
+        let e = parse("[world]\nmap = \"a.png\"\n[sim]\nseed = 1e300\n", &[]).unwrap_err().to_string();
+        assert!(e.contains("`10000000000000000000000… (306 characters) expected u64"), "{e}");
+        assert!(e.len() < 200, "{e}");
     }
 
     #[test]

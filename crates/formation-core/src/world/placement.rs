@@ -28,7 +28,7 @@ use std::collections::{BinaryHeap, HashMap};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
-use crate::error::WorldError;
+use crate::error::{WorldError, fixed, number};
 use crate::world::grid::OccupancyGrid;
 
 /// The most lattice sites one placement examines.
@@ -73,13 +73,15 @@ pub fn place_team(
     if !(leader[0].is_finite() && leader[1].is_finite()) {
         return Err(WorldError::Geometry(format!(
             "team placement: the leader ({}, {}) is not a finite point",
-            leader[0], leader[1]
+            number(leader[0]),
+            number(leader[1])
         )));
     }
     for (name, value) in [("spacing", spacing), ("radius", radius)] {
         if !(value.is_finite() && value > 0.0) {
             return Err(WorldError::Geometry(format!(
-                "team placement: the {name} must be a positive number of metres, got {value}"
+                "team placement: the {name} must be a positive number of metres, got {}",
+                number(value)
             )));
         }
     }
@@ -149,12 +151,15 @@ pub fn place_team(
     };
     let limit = if capped { ", where the search stopped at its limit" } else { "" };
     Err(WorldError::Geometry(format!(
-        "team placement: only {} of {count} followers fit around the leader ({}, {}) with spacing {spacing} m \
-         and radius {radius} m: of {tried} {what} tried up to {reached:.2} m from the leader{limit}, \
+        "team placement: only {} of {count} followers fit around the leader ({}, {}) with spacing {} m \
+         and radius {} m: of {tried} {what} tried up to {} m from the leader{limit}, \
          {} crossed the map's edge, {} overlapped an obstacle and {} overlapped the leader or another follower",
         team.placed.len(),
-        leader[0],
-        leader[1],
+        number(leader[0]),
+        number(leader[1]),
+        number(spacing),
+        number(radius),
+        fixed(reached, 2),
         team.rejected_edge,
         team.rejected_obstacle,
         team.rejected_robot,
