@@ -185,7 +185,7 @@ fn sizes_beyond_any_machine_and_endless_files_are_refused() {
     );
     let sphere = repo("worlds/navfn/three_discs.toml");
     for set in ["world.boundary.radius=1e4", "world.resolution=1e-6", "world.boundary.radius=1e300"] {
-        bad_input(&cli(&["validate", &sphere, "--set", set]), &["world.resolution", "cells, more than 1073741824"]);
+        bad_input(&cli(&["validate", &sphere, "--set", set]), &["world.resolution", "cells, more than 134217728"]);
     }
     bad_input(&cli(&["validate", &sphere, "--set", "world.resolution=1e300"]), &["at most the boundary's radius"]);
     // A scenario or a map that is a device: /dev/zero would never end.

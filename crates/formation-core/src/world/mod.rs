@@ -20,8 +20,9 @@ pub use raycast::Caster;
 use crate::error::WorldError;
 
 /// Most cells a world's grid may have: a bound on what a scenario's numbers can ask the
-/// rasteriser for (a sphere world's radius over its resolution), about 1 GiB a layer.
-pub const MAX_GRID_CELLS: usize = 1 << 30;
+/// rasteriser for (a sphere world's radius over its resolution): 128 Mi cells, about 2 GB
+/// with the layers built on the grid (distances, shapes).
+pub const MAX_GRID_CELLS: usize = 1 << 27;
 
 /// A loaded world: the grid, its parry geometry, and the robots its pixels place.
 #[derive(Debug, Clone)]
