@@ -6,7 +6,8 @@
 //!   `cast_dda` before issue 9 (the same answers, bit for bit).
 //! * `sonar/table/N`: the same rays read from a per-cell table of distances from cell
 //!   centres (approximate; measured, not used by the library: see `Table`).
-//! * `sonar/sense/N`: [`SonarParams::sense`] for every robot (the ring, repulsion; no noise).
+//! * `sonar/sense/N`: [`SonarParams::sense`] for every robot (the ring, repulsion; no noise),
+//!   given the distance field's bound as the engine gives it.
 //! * `sonar/sense-turned/N`: the same ring turned by each robot's heading (differential
 //!   robots), so bearings are not the 8 world-fixed ones.
 //!
@@ -24,6 +25,7 @@ use std::time::Instant;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use formation_core::sonar::{Repulsion, SonarParams};
+use formation_core::world::distance::DistanceField;
 use formation_core::world::raycast::{cast_dda, traverse};
 use formation_core::world::{OccupancyGrid, World};
 use rand::{RngExt, SeedableRng};
@@ -278,11 +280,13 @@ fn sonar(c: &mut Criterion) {
         });
         let mut out = vec![0.0; BEARINGS.len()];
         let mut rng = Pcg64::seed_from_u64(1);
+        let field = DistanceField::new(&world.grid);
+        let bound = |p: [f64; 2]| field.lower_bound(&world.grid, p);
         group.bench_with_input(BenchmarkId::new("sense", n), &ps, |b, ps| {
             b.iter(|| {
                 let mut f = [0.0; 2];
                 for &p in ps {
-                    let g = ring.sense(&world, black_box(p), None, RADIUS, &[], rep, &mut rng, &mut out);
+                    let g = ring.sense(&world, black_box(p), None, RADIUS, bound(p), &[], rep, &mut rng, &mut out);
                     f = [f[0] + g[0], f[1] + g[1]];
                 }
                 f
@@ -292,7 +296,7 @@ fn sonar(c: &mut Criterion) {
             b.iter(|| {
                 let mut f = [0.0; 2];
                 for (&p, &h) in ps.iter().zip(&headings) {
-                    let g = ring.sense(&world, black_box(p), Some(h), RADIUS, &[], rep, &mut rng, &mut out);
+                    let g = ring.sense(&world, black_box(p), Some(h), RADIUS, bound(p), &[], rep, &mut rng, &mut out);
                     f = [f[0] + g[0], f[1] + g[1]];
                 }
                 f

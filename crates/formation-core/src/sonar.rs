@@ -84,6 +84,8 @@ impl SonarParams {
     /// and from the discs `robots` (centre x, y and radius of the teammates it may see).
     ///
     /// `heading` rotates the ring (differential robots); `None` keeps it world-fixed.
+    /// `bound` is a lower bound on the distance from `p` to every obstacle and the map's
+    /// edge (the distance field's, or 0): the rays pass over the cells within it unread.
     #[allow(clippy::too_many_arguments)]
     pub fn sense(
         &self,
@@ -91,11 +93,15 @@ impl SonarParams {
         p: [f64; 2],
         heading: Option<f64>,
         radius: f64,
+        bound: f64,
         robots: &[[f64; 3]],
         rep: Repulsion,
         rng: &mut Pcg64,
         out: &mut [f64],
     ) -> [f64; 2] {
+        // Each ray leaves the body's boundary, within `radius` of p; the margin covers a
+        // bound rounded from f32 (a relative 6e-8), with room to spare.
+        let clear = bound - radius - 1e-6 * (bound.abs() + world.grid.resolution());
         let mut f = [0.0, 0.0];
         let single = self.fan.len() == 1;
         for (k, slot) in out.iter_mut().enumerate() {
@@ -112,7 +118,8 @@ impl SonarParams {
                 // Teammates first (analytic): the map's cast then stops at the nearest of them,
                 // which leaves the least of the two as it was.
                 let body = robots.iter().filter_map(|c| ray_disc(origin, u, *c)).filter(|&t| t <= max).reduce(f64::min);
-                let wall = raycast::cast(self.caster, &world.grid, &world.shapes, origin, u, body.unwrap_or(max));
+                let wall =
+                    raycast::cast(self.caster, &world.grid, &world.shapes, origin, u, body.unwrap_or(max), clear);
                 if let Some(d) = [wall, body].into_iter().flatten().reduce(f64::min) {
                     hit = Some(hit.map_or(d, |h| h.min(d)));
                 }
@@ -178,14 +185,15 @@ mod tests {
         let mut rng = Pcg64::seed_from_u64(1);
         let mut out = [0.0; 3];
         let rep = Repulsion { eta: 40.0, dl: 2.0 };
-        let f = sonar.sense(&world, [5.5, 5.0], None, 0.25, &[], rep, &mut rng, &mut out);
+        let f = sonar.sense(&world, [5.5, 5.0], None, 0.25, 0.0, &[], rep, &mut rng, &mut out);
         assert!((out[0] - 1.25).abs() < 1e-9, "{out:?}");
         assert_eq!(out[1], f64::INFINITY); // 4.75 m to the top edge: beyond range
         assert_eq!(out[2], f64::INFINITY); // 5.25 m to the left edge
         let expect = 40.0 * (1.0 / 1.25 - 0.5) / (1.25 * 1.25);
         assert!((f[0] + expect).abs() < 1e-9 && f[1].abs() < 1e-12, "{f:?}");
         // Turned by 90°, the first sensor looks up at the top edge, 0.75 m from the boundary.
-        let f = sonar.sense(&world, [5.5, 9.0], Some(std::f64::consts::FRAC_PI_2), 0.25, &[], rep, &mut rng, &mut out);
+        let f =
+            sonar.sense(&world, [5.5, 9.0], Some(std::f64::consts::FRAC_PI_2), 0.25, 0.0, &[], rep, &mut rng, &mut out);
         assert!((out[0] - 0.75).abs() < 1e-9 && f[1] < 0.0, "{out:?} {f:?}");
     }
 
@@ -197,13 +205,13 @@ mod tests {
         let (mut rng, mut out, rep) = (Pcg64::seed_from_u64(1), [0.0; 2], Repulsion { eta: 1.0, dl: 2.0 });
         // A teammate of radius 0.3 at (7, 5.1): the ray y = 5 from x = 5.25 meets it at
         // x = 7 − √(0.09 − 0.01).
-        sonar.sense(&world, [5.0, 5.0], None, 0.25, &[[7.0, 5.1, 0.3]], rep, &mut rng, &mut out);
+        sonar.sense(&world, [5.0, 5.0], None, 0.25, 0.0, &[[7.0, 5.1, 0.3]], rep, &mut rng, &mut out);
         assert!((out[0] - (1.75 - 0.08f64.sqrt())).abs() < 1e-12, "{out:?}");
         assert_eq!(out[1], f64::INFINITY);
         // Behind the ray's origin it is not seen: the ray reads the map's edge at x = 10.
-        sonar.sense(&world, [8.0, 5.0], None, 0.25, &[[7.0, 5.0, 0.3]], rep, &mut rng, &mut out);
+        sonar.sense(&world, [8.0, 5.0], None, 0.25, 0.0, &[[7.0, 5.0, 0.3]], rep, &mut rng, &mut out);
         assert!((out[0] - 1.75).abs() < 1e-12, "{out:?}");
-        sonar.sense(&world, [5.0, 5.0], None, 0.25, &[[5.3, 5.0, 0.3]], rep, &mut rng, &mut out);
+        sonar.sense(&world, [5.0, 5.0], None, 0.25, 0.0, &[[5.3, 5.0, 0.3]], rep, &mut rng, &mut out);
         assert_eq!(out[0], 0.0);
         // With a wall face at x = 7: a teammate before it is read, one behind it is not.
         let mut g = OccupancyGrid::empty(100, 100, 0.1, [0.0, 0.0]);
@@ -211,9 +219,9 @@ mod tests {
             g.set_occupied(70, cy, true);
         }
         let world = World::from_grid(g, vec![]);
-        sonar.sense(&world, [5.0, 5.0], None, 0.25, &[[6.5, 5.0, 0.3]], rep, &mut rng, &mut out);
+        sonar.sense(&world, [5.0, 5.0], None, 0.25, 0.0, &[[6.5, 5.0, 0.3]], rep, &mut rng, &mut out);
         assert!((out[0] - 0.95).abs() < 1e-12, "{out:?}");
-        sonar.sense(&world, [5.0, 5.0], None, 0.25, &[[7.5, 5.0, 0.3]], rep, &mut rng, &mut out);
+        sonar.sense(&world, [5.0, 5.0], None, 0.25, 0.0, &[[7.5, 5.0, 0.3]], rep, &mut rng, &mut out);
         assert!((out[0] - 1.75).abs() < 1e-12, "{out:?}");
     }
 
@@ -230,11 +238,11 @@ mod tests {
         let (mut rng, rep) = (Pcg64::seed_from_u64(1), Repulsion { eta: 1.0, dl: 2.0 });
         let mut out = [0.0; 8];
         let rays = SonarParams::new(&bearings, 4.0, 0.0);
-        rays.sense(&world, [5.0, 5.0], None, 0.25, &[], rep, &mut rng, &mut out);
+        rays.sense(&world, [5.0, 5.0], None, 0.25, 0.0, &[], rep, &mut rng, &mut out);
         assert!(out.iter().all(|d| d.is_infinite()), "{out:?}");
         let beams = SonarParams::new(&bearings, 4.0, 0.0).with_beam(45.0, 0.05, 0.25);
         assert!(beams.sub_rays() > 2);
-        beams.sense(&world, [5.0, 5.0], None, 0.25, &[], rep, &mut rng, &mut out);
+        beams.sense(&world, [5.0, 5.0], None, 0.25, 0.0, &[], rep, &mut rng, &mut out);
         let seen: Vec<usize> = (0..8).filter(|&k| out[k].is_finite()).collect();
         assert!(!seen.is_empty() && seen.iter().all(|&k| k <= 1), "{out:?}");
         assert!(out[seen[0]] > 1.6 && out[seen[0]] < 1.8, "{out:?}");

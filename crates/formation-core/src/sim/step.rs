@@ -116,7 +116,7 @@ impl Simulation {
                         out.fill(f64::INFINITY);
                         [0.0; 2]
                     } else {
-                        sonar.sense(world, q, heading, body.radius, &teammates, rp, rng, out)
+                        sonar.sense(world, q, heading, body.radius, bound, &teammates, rp, rng, out)
                     };
                     // The same bound skips the exact clearance query for robots that cannot
                     // change the clearance metric this step.

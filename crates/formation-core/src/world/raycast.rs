@@ -27,6 +27,19 @@ pub enum Caster {
 /// tested (the border stops the ray), and the next boundary's index is kept as an `f64`
 /// that moves by ±1 (exact), so no integer is converted in the loop.
 pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64) -> Option<f64> {
+    cast_dda_clear(grid, origin, dir, max, 0.0)
+}
+
+/// [`cast_dda`] for a caller that knows that no occupied cell and no edge of the grid lies
+/// within `clear` metres of `origin` (the distance field's bound,
+/// [`DistanceField::lower_bound`](super::distance::DistanceField::lower_bound)): the cells
+/// the ray enters before then are passed over unread, and the answer is the same bits.
+///
+/// The traversal is the merge of the x and the y boundary times, each non-decreasing, so
+/// the boundaries crossed before a time `s` are a prefix of it, and its state after them
+/// (the boundary indices and the cell) follows from how many of each axis there are: the
+/// first index whose time, by the loop's own formula, is not below `s`.
+pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64, clear: f64) -> Option<f64> {
     let h = grid.resolution();
     let go = grid.origin();
     let (px, py) = (origin[0] - go[0], origin[1] - go[1]);
@@ -61,10 +74,25 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
     // A ray that cannot cross a boundary of the other axis within range (every ray along an
     // axis, and bearings of ±90° whose cosine is 6e-17) visits a run of one row or column:
     // scan it for the first occupied cell, then time that cell's boundary as the loop would.
+    // Boundaries crossed before `s`, short of `clear` by a margin for the times' rounding
+    // (a relative 1e-9 of the coordinates, far above it): none enters an occupied cell.
+    let s = clear - 1e-9 * (clear + px.abs() + py.abs() + h);
+    let (nx, ny) = if s > 0.0 && dir[0].is_finite() && dir[1].is_finite() {
+        if s > max {
+            return None; // every cell within range is free
+        }
+        let cells_to_s = s / h;
+        let n = |b, db, p, inv, d: f64| {
+            if d == 0.0 { 0 } else { crossings_before(b, db, h, p, inv, (cells_to_s * d.abs()) as usize, s) }
+        };
+        (n(bx, db_x, px, inv_x, dir[0]), n(by, db_y, py, inv_y, dir[1]))
+    } else {
+        (0, 0)
+    };
     if ty > max && tx <= max && inv_x.is_finite() {
         let col = cx as usize + 1;
         let room = if up_x { row - 1 - col } else { col };
-        let run = Run { at, step: step_x, room, b: bx, db: db_x, p: px, inv: inv_x, dir: dir[0] };
+        let run = Run { at, step: step_x, room, b: bx, db: db_x, p: px, inv: inv_x, dir: dir[0], skip: nx };
         if let Some(hit) = run.scan(cells, h, max) {
             return hit;
         }
@@ -72,10 +100,20 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
     if tx > max && ty <= max && inv_y.is_finite() {
         let line = cy as usize + 1;
         let room = if up_y { grid.height() + 1 - line } else { line };
-        let run = Run { at, step: step_y, room, b: by, db: db_y, p: py, inv: inv_y, dir: dir[1] };
+        let run = Run { at, step: step_y, room, b: by, db: db_y, p: py, inv: inv_y, dir: dir[1], skip: ny };
         if let Some(hit) = run.scan(cells, h, max) {
             return hit;
         }
+    }
+    if nx > 0 {
+        at = at.wrapping_add_signed(step_x * nx as isize);
+        bx += nx as f64 * db_x;
+        tx = (bx * h - px) * inv_x;
+    }
+    if ny > 0 {
+        at = at.wrapping_add_signed(step_y * ny as isize);
+        by += ny as f64 * db_y;
+        ty = (by * h - py) * inv_y;
     }
     loop {
         let t = if tx < ty {
@@ -101,6 +139,23 @@ pub fn cast_dda(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max: f64)
     }
 }
 
+/// How many of the boundaries `k = 0, 1, …` of one axis the ray crosses at a time below `s`,
+/// boundary k's time being `((b + k·db)·h − p)·inv` as the traversal computes it (non-
+/// decreasing in k): from `guess`, the count in exact arithmetic to within one (`s·|dir|/h`
+/// cells, the first boundary less than a cell away), made exact by that formula.
+#[inline]
+fn crossings_before(b: f64, db: f64, h: f64, p: f64, inv: f64, guess: usize, s: f64) -> usize {
+    let time = |k: usize| ((b + k as f64 * db) * h - p) * inv;
+    let mut k = guess;
+    while k > 0 && time(k - 1) >= s {
+        k -= 1;
+    }
+    while time(k) < s {
+        k += 1;
+    }
+    k
+}
+
 /// `x.floor() as i64` (saturating, NaN to 0) without a call to libm's `floor`.
 #[inline]
 fn floor_i64(x: f64) -> i64 {
@@ -111,7 +166,7 @@ fn floor_i64(x: f64) -> i64 {
 /// A ray that crosses boundaries of one axis only, within range: from cell index `at` it
 /// steps by `step` through the bordered byte grid, the k-th step (k ≥ 1) at time
 /// `((b + (k − 1)·db)·h − p)·inv`, the value `cast_dda`'s loop computes for it; `room`
-/// steps reach the border.
+/// steps reach the border; the first `skip` steps enter free cells.
 struct Run {
     at: usize,
     step: isize,
@@ -121,6 +176,7 @@ struct Run {
     p: f64,
     inv: f64,
     dir: f64,
+    skip: usize,
 }
 
 impl Run {
@@ -137,7 +193,9 @@ impl Run {
     fn scan(&self, cells: &[u8], h: f64, max: f64) -> Option<Option<f64>> {
         // Enough steps to pass `max` (checked below), at most to the border.
         let reach = ((max * self.dir.abs() / h) as usize).saturating_add(2).min(self.room);
-        match first_occupied(cells, self.at, self.step, reach) {
+        let skip = self.skip.min(reach);
+        let from = self.at.wrapping_add_signed(self.step * skip as isize);
+        match first_occupied(cells, from, self.step, reach - skip).map(|k| k + skip) {
             Some(k) => {
                 let t = self.time(k, h);
                 Some(if t > max { None } else { Some(t.max(0.0)) })
@@ -238,7 +296,7 @@ pub fn traverse(
     }
 }
 
-/// Casts with the chosen caster.
+/// Casts with the chosen caster; `clear` as in [`cast_dda_clear`] (parry's cast ignores it).
 #[inline]
 pub fn cast(
     caster: Caster,
@@ -247,9 +305,10 @@ pub fn cast(
     origin: [f64; 2],
     dir: [f64; 2],
     max: f64,
+    clear: f64,
 ) -> Option<f64> {
     match caster {
-        Caster::Dda => cast_dda(grid, origin, dir, max),
+        Caster::Dda => cast_dda_clear(grid, origin, dir, max, clear),
         Caster::Parry => shapes.cast(origin, dir, max),
     }
 }
@@ -334,6 +393,11 @@ mod tests {
             let max = if i % 7 == 0 { f64::INFINITY } else { rng.random_range(0.0..reach) };
             let (a, b) = (cast_dda(g, o, d, max), reference(o, d, max));
             assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "origin {o:?} dir {d:?} max {max}: {a:?} {b:?}");
+            // Told the exact clearance (to the occupied squares and the edge), or a part of
+            // it, the cast passes over the cells within it: the same bits.
+            let clear = g.distance_within(o, 2.0 * reach).unwrap_or(2.0 * reach) * [1.0, 0.5][i % 2];
+            let a = cast_dda_clear(g, o, d, max, clear);
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "origin {o:?} dir {d:?} max {max} clear {clear}");
         }
         // Not unit directions: zero (the ray runs to the edge along y without moving), NaN.
         let inside = [x0 + 0.37 * (x1 - x0), y0 + 0.53 * (y1 - y0)];
