@@ -76,6 +76,27 @@ fn bad_actions_are_refused_and_nothing_moves() {
     assert!((v[1][0] - s.params().dt).abs() < 1e-12, "{v:?}");
 }
 
+/// Commands near f64::MAX stay finite: with no saturation an action is still held to the
+/// engine's bound on every speed (10⁹ m/s) in its own direction, where `v · max / |v|`
+/// alone would be inf / inf = NaN; an operator's leader speed beyond that bound is refused.
+#[test]
+fn huge_commands_stay_finite_or_are_refused() {
+    let free = "[control]\nmode = \"action\"\n[sim]\nf_max = 0.0\nv_max = 0.0\n[physics]\ncontacts = \"none\"";
+    let mut s = sim(&format!("{TEAM}{free}"));
+    s.set_actions(&[[f64::MAX, -f64::MAX], [1e308, 0.0], [0.0, -1e300]]).unwrap();
+    s.step();
+    // One step from rest: v = c dt, with |c| held at the bound.
+    let (v, c) = (s.velocities(), 1e9 * s.params().dt);
+    let near = |a: f64, b: f64| (a - b).abs() <= 1e-9 * c;
+    assert!(near(v[1][0], c / 2f64.sqrt()) && near(v[1][1], -c / 2f64.sqrt()), "{:?}", v[1]);
+    assert!(near(v[2][0], c) && v[2][1] == 0.0, "{:?}", v[2]);
+    assert!(v[3][0] == 0.0 && near(v[3][1], -c), "{:?}", v[3]);
+    assert!(s.positions().iter().flatten().all(|c| c.is_finite()));
+    let e = s.set_leader_velocity([1e308, 0.0]).unwrap_err().to_string();
+    assert!(e.contains("leader velocity [1e308, 0]") && e.contains("1e9 m/s"), "{e}");
+    s.set_leader_velocity([3.0, 4.0]).unwrap();
+}
+
 /// The observation's columns hold what their names say, of the current state.
 #[test]
 fn observations_match_their_names() {

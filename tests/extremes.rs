@@ -258,6 +258,7 @@ fn bad_scenario_inputs_name_file_and_key() {
         (format!("{map}{team}followers = -3\n"), &["bad.toml:5", "must be ≥ 0, got -3"]),
         (format!("{map}{team}followers = 3\nspacing = 0.0\n"), &["team.spacing", "must be > 0"]),
         (format!("{map}{team}followers = [[1.0, inf]]\n"), &["team.followers[0][1]", "finite"]),
+        (format!("{map}[leader]\nspeed = 1e300\n"), &["leader.speed", "at most 1e9 m/s", "got 1e300"]),
     ] {
         let e = Scenario::from_toml(&text, "bad.toml", Path::new("/"), &[]).unwrap_err().to_string();
         for n in needles {

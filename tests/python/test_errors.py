@@ -103,6 +103,23 @@ def test_scenario_is_a_directory(tmp_path: Path):
         Simulation.from_file(tmp_path)
 
 
+def test_files_that_are_not_text_are_content_errors(tmp_path: Path, tiny_world: Path):
+    # The system read the bytes; what is wrong is the file's content, not an OSError.
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes(b'[world]\nmap = "a.png"\n# \xe9\n')
+    with pytest.raises(ScenarioError, match=r"latin1\.toml.*not UTF-8 text") as info:
+        Simulation.from_file(bad)
+    assert not isinstance(info.value, OSError)
+    for name, text, message in [
+        ("grid.map", b"type octile\nheight 1\nwidth 2\nmap\n.\xe9\n", "non-ASCII"),
+        ("room.yaml", b"image: a.pgm\nresolution: 0.1\n# \xe9\n", "not valid UTF-8"),
+    ]:
+        (tmp_path / name).write_bytes(text)
+        with pytest.raises(WorldError, match=rf"{name}.*{message}") as info:
+            Simulation.from_toml(f'[world]\nmap = "{name}"\n', base_dir=tmp_path)
+        assert not isinstance(info.value, OSError)
+
+
 def test_containers_that_hold_themselves_are_refused(tiny_world: Path):
     # Without a bound on the nesting these overflow the native stack (a crash, no traceback).
     d: dict = {"world": {"map": "tiny.png"}}

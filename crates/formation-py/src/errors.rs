@@ -178,6 +178,10 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
     match error {
         Error::Scenario(e) => {
             let err = match &e {
+                // Bytes read but not text: the file's content is wrong, not the system.
+                ScenarioError::Io { source, .. } if source.kind() == std::io::ErrorKind::InvalidData => {
+                    raise(py, &SCENARIO_ERROR, e.to_string())
+                }
                 ScenarioError::Io { path, source } => os_error(py, path, source),
                 e @ ScenarioError::UnknownKey { .. } => raise(py, &UNKNOWN_KEY_ERROR, e.to_string()),
                 e => raise(py, &SCENARIO_ERROR, e.to_string()),

@@ -42,6 +42,7 @@ use crate::world::distance::DistanceField;
 use measure::Measurements;
 use mutual::MutualPass;
 use neighbours::NeighbourGrid;
+pub(crate) use step::SAFETY_LIMIT;
 
 /// Per-step numeric knobs (`Copy`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -330,10 +331,18 @@ impl Simulation {
     }
     /// Operator input: the leader follows this velocity (m/s) until a new path is set.
     ///
-    /// A non-finite component is refused, and the command left unchanged.
+    /// A non-finite component, or a speed beyond the engine's bound on every speed
+    /// (10⁹ m/s), is refused, and the command left unchanged.
     pub fn set_leader_velocity(&mut self, v: [f64; 2]) -> Result<(), crate::Error> {
         if !(v[0].is_finite() && v[1].is_finite()) {
             return Err(crate::Error::Command(format!("leader velocity {v:?} is not finite")));
+        }
+        if v[0].hypot(v[1]) > SAFETY_LIMIT {
+            return Err(crate::Error::Command(format!(
+                "leader velocity [{}, {}] m/s is beyond the bound on every speed, 1e9 m/s",
+                crate::error::number(v[0]),
+                crate::error::number(v[1])
+            )));
         }
         self.run.driver.set_velocity(v);
         Ok(())
