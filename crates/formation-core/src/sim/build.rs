@@ -289,6 +289,7 @@ impl Scratch {
             readings: vec![f64::INFINITY; n * model.sonar.len().max(1)],
             nearest: vec![f64::INFINITY; n],
             clearance: vec![f64::INFINITY; n],
+            bounds: vec![0.0; n],
         }
     }
 }

@@ -39,7 +39,6 @@ use super::proximity::{Near, PairSearch};
 use super::step::saturate;
 use crate::scenario::RobotKind;
 use crate::vehicle::Body;
-use crate::world::distance::DistanceField;
 use crate::world::grid::OccupancyGrid;
 
 /// The largest overlap (m) a body may keep after the projection; beyond it, it goes back.
@@ -76,7 +75,9 @@ pub(crate) struct Scene<'a> {
     pub bodies: &'a [Body],
     pub radius: &'a [f64],
     pub grid: &'a OccupancyGrid,
-    pub field: &'a DistanceField,
+    /// Each body's distance field bound at t, before its motion (rows ≥ `first`; see
+    /// [`crate::world::distance::DistanceField::lower_bound`]), from the sensing pass.
+    pub bounds: &'a [f64],
     /// Each robot's nearest other body at t, HP to HP, from the pair pass (rows ≥ 1).
     pub nearest: &'a [f64],
     /// The distance up to which the pair pass saw every body (∞ over all pairs).
@@ -143,7 +144,9 @@ impl Contacts {
         self.moved.resize(n, 0.0);
         self.slack.resize(n, 0.0);
         let (px, py) = (&self.prev_x, &self.prev_y);
-        // One pass: each body's motion, and how far its body is from any obstacle at least.
+        // One pass: each body's motion, and how far its body is from any obstacle at least:
+        // its bound at t less its motion (the same cache lines the sensing pass just read,
+        // not a second lookup in a field that may not fit in cache).
         // √(dx² + dy²) rather than hypot: no overflow at a step's motion, several times faster.
         let moved_max = self.moved[first..]
             .par_iter_mut()
@@ -154,7 +157,7 @@ impl Contacts {
                 let i = first + k;
                 let (dx, dy) = (s.x[i] - px[i], s.y[i] - py[i]);
                 *m = (dx * dx + dy * dy).sqrt();
-                *slack = scene.field.lower_bound(scene.grid, [s.x[i], s.y[i]]) - radius[i];
+                *slack = scene.bounds[i] - *m - radius[i];
                 *m
             })
             .reduce(|| 0.0, f64::max);

@@ -167,6 +167,8 @@ pub(crate) struct Scratch {
     pub readings: Vec<f64>,
     pub nearest: Vec<f64>,
     pub clearance: Vec<f64>,
+    /// Each body's distance field bound at t, from the sensing pass.
+    pub bounds: Vec<f64>,
 }
 
 /// A running simulation: its model (immutable, shared), the run's state, the step's

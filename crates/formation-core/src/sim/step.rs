@@ -95,16 +95,18 @@ impl Simulation {
                 .par_iter_mut()
                 .zip(self.scratch.readings[first * stride..].par_chunks_mut(stride))
                 .zip(self.scratch.clearance[first..].par_iter_mut())
+                .zip(self.scratch.bounds[first..].par_iter_mut())
                 .zip(self.run.sonar_rngs[first..].par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_TASK)
-                .for_each(|(k, (((rep, out), clr), rng))| {
+                .for_each(|(k, ((((rep, out), clr), lower), rng))| {
                     let i = first + k;
                     let q = [state.x[i], state.y[i]];
                     let body = &bodies[i];
                     let rp = if i == 0 { p.leader_repulsion } else { p.repulsion };
                     // A lower bound on the distance from q to any obstacle or the map edge.
                     let bound = field.lower_bound(&world.grid, q);
+                    *lower = bound;
                     // World-fixed bearings for holonomic robots, body-fixed for differential.
                     let heading = (body.kind == RobotKind::Differential).then_some(state.heading[i]);
                     let teammates = grid.map_or_else(Vec::new, |g| {
@@ -255,7 +257,7 @@ impl Simulation {
                 bodies: &self.model.bodies,
                 radius: &self.model.radius,
                 grid: &self.model.world.grid,
-                field: &self.model.field,
+                bounds: &self.scratch.bounds,
                 nearest: &self.scratch.nearest,
                 seen: if use_grid { self.neighbour_reach() } else { f64::INFINITY },
                 first,
