@@ -51,11 +51,8 @@ pub struct OccupancyGrid {
     resolution: f64,
     origin: [f64; 2],
     occupied: Vec<bool>,
-    /// The same occupancy as bytes (1 = occupied) with a one-cell occupied border, row-major,
-    /// `(width + 2) × (height + 2)`: cell `(cx, cy)` is at `(cy + 1)·(width + 2) + cx + 1`.
-    /// The ray traversal steps through it by index and needs no bounds test: the border
-    /// stops every ray that starts inside.
-    padded: Vec<u8>,
+    /// The same occupancy with a one-cell occupied border, a bit a cell ([`PaddedBits`]).
+    padded: PaddedBits,
     counts: CellCounts,
 }
 
@@ -139,7 +136,7 @@ impl OccupancyGrid {
     /// Marks cell `(cx, cy)` (inside the grid) occupied or free.
     pub fn set_occupied(&mut self, cx: usize, cy: usize, occupied: bool) {
         self.occupied[cy * self.width + cx] = occupied;
-        self.padded[(cy + 1) * (self.width + 2) + cx + 1] = u8::from(occupied);
+        self.padded.set((cy + 1) * (self.width + 2) + cx + 1, occupied);
     }
 
     /// The cell holding world point `p`, possibly outside the grid.
@@ -162,11 +159,9 @@ impl OccupancyGrid {
         &self.occupied
     }
 
-    /// Occupancy as bytes (1 = occupied) with a one-cell occupied border: rows of
-    /// `width + 2` bytes, `height + 2` of them, cell `(cx, cy)` at
-    /// `(cy + 1)·(width + 2) + cx + 1`.
+    /// Occupancy with a one-cell occupied border, a bit a cell.
     #[inline]
-    pub fn padded_cells(&self) -> &[u8] {
+    pub fn padded_cells(&self) -> &PaddedBits {
         &self.padded
     }
 
@@ -219,16 +214,98 @@ impl OccupancyGrid {
     }
 }
 
-/// The occupancy of a `width × height` grid as bytes with a one-cell occupied border.
-fn pad(width: usize, height: usize, occupied: &[bool]) -> Vec<u8> {
+/// The occupancy of a `width × height` grid as bits with a one-cell occupied border.
+fn pad(width: usize, height: usize, occupied: &[bool]) -> PaddedBits {
     let stride = width + 2;
-    let mut out = vec![1u8; stride * (height + 2)];
-    for (row, cells) in out[stride..].chunks_exact_mut(stride).zip(occupied.chunks_exact(width.max(1))).take(height) {
-        for (b, &o) in row[1..=width].iter_mut().zip(cells) {
-            *b = u8::from(o);
+    let len = stride * (height + 2);
+    let mut out = PaddedBits { words: vec![u64::MAX; len.div_ceil(64)], len };
+    for (cy, cells) in occupied.chunks_exact(width.max(1)).take(height).enumerate() {
+        let row = (cy + 1) * stride + 1;
+        for (cx, &o) in cells.iter().enumerate() {
+            if !o {
+                out.set(row + cx, false);
+            }
         }
     }
     out
+}
+
+/// Occupancy with a one-cell occupied border, row-major, `(width + 2) × (height + 2)` cells,
+/// a bit a cell (1 = occupied): cell `(cx, cy)` is index `(cy + 1)·(width + 2) + cx + 1`, bit
+/// `index % 64` of word `index / 64`. The ray traversal steps through it by index and needs
+/// no bounds test (the border stops every ray that starts inside); at a bit a cell a
+/// million robots' map (10⁸ cells) takes 14 MB, which a CPU's last-level cache can hold.
+#[derive(Debug, Clone)]
+pub struct PaddedBits {
+    words: Vec<u64>,
+    len: usize,
+}
+
+impl PaddedBits {
+    /// Cells held.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Whether there are none.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// Whether cell index `i` is occupied; every index past the end is.
+    #[inline]
+    pub fn get(&self, i: usize) -> bool {
+        i >= self.len || (self.words[i >> 6] >> (i & 63)) & 1 != 0
+    }
+    fn set(&mut self, i: usize, occupied: bool) {
+        let (w, b) = (i >> 6, 1u64 << (i & 63));
+        if occupied { self.words[w] |= b } else { self.words[w] &= !b }
+    }
+
+    /// Steps k (1 ..= `room`) from index `at` forward to the first occupied cell, if any
+    /// (`None` too when the run would pass the end): 64 cells a word.
+    #[inline]
+    pub fn first_after(&self, at: usize, room: usize) -> Option<usize> {
+        let (lo, hi) = (at.checked_add(1)?, at.checked_add(room)?.checked_add(1)?);
+        if hi > self.len {
+            return None;
+        }
+        let mut i = lo;
+        while i < hi {
+            let n = (64 - (i & 63)).min(hi - i);
+            let w = self.words[i >> 6] >> (i & 63);
+            let w = if n < 64 { w & ((1u64 << n) - 1) } else { w };
+            if w != 0 {
+                return Some(i + w.trailing_zeros() as usize - at);
+            }
+            i += n;
+        }
+        None
+    }
+
+    /// Steps k (1 ..= `room`) from index `at` backward to the first occupied cell, if any
+    /// (`None` too when the run would pass the start): 64 cells a word.
+    #[inline]
+    pub fn first_before(&self, at: usize, room: usize) -> Option<usize> {
+        let lo = at.checked_sub(room)?;
+        if at > self.len {
+            return None;
+        }
+        let mut hi = at;
+        while hi > lo {
+            let top = hi - 1;
+            let base = top & !63;
+            let start = base.max(lo);
+            // Bits start − base ..= top − base of the word.
+            let w = self.words[top >> 6] & (u64::MAX >> (63 - (top - base)));
+            let w = w & (u64::MAX << (start - base));
+            if w != 0 {
+                return Some(at - (base + 63 - w.leading_zeros() as usize));
+            }
+            hi = start;
+        }
+        None
+    }
 }
 
 /// Distance along one axis from coordinate `x` to the interval `[lo, lo + h]`.
@@ -271,9 +348,27 @@ mod tests {
         assert_eq!(p.len(), 22 * 12);
         for cy in -1..=10 {
             for cx in -1..=20 {
-                let b = p[((cy + 1) * 22 + cx + 1) as usize];
-                assert_eq!(b == 1, g.is_occupied(cx, cy), "({cx}, {cy})");
-                assert!(b <= 1);
+                assert_eq!(p.get(((cy + 1) * 22 + cx + 1) as usize), g.is_occupied(cx, cy), "({cx}, {cy})");
+            }
+        }
+        assert!(p.get(22 * 12) && p.get(usize::MAX));
+    }
+
+    /// The word-wise scans find what a cell-by-cell walk finds, from every start, for every
+    /// length, across word boundaries, up to and past both ends.
+    #[test]
+    fn run_scans_are_the_cell_by_cell_walk() {
+        let mut g = OccupancyGrid::empty(150, 2, 1.0, [0.0, 0.0]);
+        for cx in [0, 5, 62, 63, 64, 65, 127, 128, 149] {
+            g.set_occupied(cx, 0, true);
+        }
+        let p = g.padded_cells();
+        for at in 0..p.len() {
+            for room in 0..=p.len() + 1 {
+                let forward = (at + room < p.len()).then(|| (1..=room).find(|&k| p.get(at + k))).flatten();
+                assert_eq!(p.first_after(at, room), forward, "forward from {at}, {room} steps");
+                let backward = (room <= at).then(|| (1..=room).find(|&k| p.get(at - k))).flatten();
+                assert_eq!(p.first_before(at, room), backward, "backward from {at}, {room} steps");
             }
         }
     }

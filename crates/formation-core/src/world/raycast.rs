@@ -6,7 +6,7 @@
 //! geometric source of truth that tests check the traversal against.
 
 use super::geometry::ObstacleShapes;
-use super::grid::OccupancyGrid;
+use super::grid::{OccupancyGrid, PaddedBits};
 
 /// Which caster the sonar uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -22,7 +22,7 @@ pub enum Caster {
 /// grid's edge, if it is at most `max` metres; 0 when `origin` is itself inside one.
 ///
 /// The same traversal as [`traverse`] with `stop` = [`OccupancyGrid::is_occupied`], and the
-/// same bits, written for speed: the cell is an index into the grid's bordered byte array
+/// same bits, written for speed: the cell is an index into the grid's bordered bit array
 /// ([`OccupancyGrid::padded_cells`]) that moves by ±1 or ± a row, so no cell is bounds
 /// tested (the border stops the ray), and the next boundary's index is kept as an `f64`
 /// that moves by ±1 (exact), so no integer is converted in the loop.
@@ -44,7 +44,7 @@ pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max
     let go = grid.origin();
     let (px, py) = (origin[0] - go[0], origin[1] - go[1]);
     let (cx, cy) = (floor_i64(px / h), floor_i64(py / h));
-    // Outside the grid, or in an occupied cell (read from the bordered bytes, the only
+    // Outside the grid, or in an occupied cell (read from the bordered bits, the only
     // occupancy the ray touches: the rows it crosses are then in cache for the loop).
     if cx < 0 || cy < 0 || cx >= grid.width() as i64 || cy >= grid.height() as i64 {
         return Some(0.0);
@@ -52,7 +52,7 @@ pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max
     let cells = grid.padded_cells();
     let row = grid.width() + 2;
     let mut at = (cy as usize + 1) * row + cx as usize + 1;
-    if cells.get(at).is_none_or(|&c| c != 0) {
+    if cells.get(at) {
         return Some(0.0);
     }
     let (up_x, up_y) = (dir[0] > 0.0, dir[1] > 0.0);
@@ -132,8 +132,8 @@ pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max
         if t > max {
             return None;
         }
-        // Off the array only if the border failed to stop the ray: treat it as occupied.
-        if cells.get(at).is_none_or(|&c| c != 0) {
+        // Off the array only if the border failed to stop the ray: occupied, as it reads.
+        if cells.get(at) {
             return Some(t.max(0.0));
         }
     }
@@ -164,7 +164,7 @@ fn floor_i64(x: f64) -> i64 {
 }
 
 /// A ray that crosses boundaries of one axis only, within range: from cell index `at` it
-/// steps by `step` through the bordered byte grid, the k-th step (k ≥ 1) at time
+/// steps by `step` through the bordered bit grid, the k-th step (k ≥ 1) at time
 /// `((b + (k − 1)·db)·h − p)·inv`, the value `cast_dda`'s loop computes for it; `room`
 /// steps reach the border; the first `skip` steps enter free cells.
 struct Run {
@@ -190,7 +190,7 @@ impl Run {
     /// first occupied cell within the steps that range allows (times are monotone, so the
     /// loop returns at that cell, or `None` if its time is beyond `max`).
     #[inline]
-    fn scan(&self, cells: &[u8], h: f64, max: f64) -> Option<Option<f64>> {
+    fn scan(&self, cells: &PaddedBits, h: f64, max: f64) -> Option<Option<f64>> {
         // Enough steps to pass `max` (checked below), at most to the border.
         let reach = ((max * self.dir.abs() / h) as usize).saturating_add(2).min(self.room);
         let skip = self.skip.min(reach);
@@ -206,44 +206,26 @@ impl Run {
     }
 }
 
-/// Steps (1 ..= `room`) from index `at` by `step` to the first nonzero byte of `cells`;
-/// `None` if there is none in reach. Runs along a row read 8 bytes at a time.
+/// Steps (1 ..= `room`) from index `at` by `step` to the first occupied cell of `cells`;
+/// `None` if there is none in reach. Runs along a row read 64 cells a word.
 #[inline]
-fn first_occupied(cells: &[u8], at: usize, step: isize, room: usize) -> Option<usize> {
-    if step == 1 {
-        let run = cells.get(at + 1..=at.checked_add(room)?)?;
-        let mut words = run.chunks_exact(8);
-        let mut k = 0;
-        for w in words.by_ref() {
-            let v = u64::from_le_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]);
-            if v != 0 {
-                return Some(k + v.trailing_zeros() as usize / 8 + 1);
+fn first_occupied(cells: &PaddedBits, at: usize, step: isize, room: usize) -> Option<usize> {
+    match step {
+        1 => cells.first_after(at, room),
+        -1 => cells.first_before(at, room),
+        _ => {
+            let mut i = at;
+            for k in 1..=room {
+                i = i.wrapping_add_signed(step);
+                if i >= cells.len() {
+                    return None;
+                }
+                if cells.get(i) {
+                    return Some(k);
+                }
             }
-            k += 8;
+            None
         }
-        words.remainder().iter().position(|&c| c != 0).map(|j| k + j + 1)
-    } else if step == -1 {
-        let run = cells.get(at.checked_sub(room)?..at)?;
-        let mut words = run.rchunks_exact(8);
-        let mut k = 0;
-        for w in words.by_ref() {
-            let v = u64::from_be_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]);
-            if v != 0 {
-                return Some(k + v.trailing_zeros() as usize / 8 + 1);
-            }
-            k += 8;
-        }
-        let rest = words.remainder();
-        rest.iter().rposition(|&c| c != 0).map(|j| k + rest.len() - j)
-    } else {
-        let mut i = at;
-        for k in 1..=room {
-            i = i.wrapping_add_signed(step);
-            if *cells.get(i)? != 0 {
-                return Some(k);
-            }
-        }
-        None
     }
 }
 
