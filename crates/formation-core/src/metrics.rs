@@ -174,8 +174,11 @@ impl OscillationMeter {
     pub fn observe(&mut self, p: [f64; 2], alpha: f64) {
         let step = [alpha * (p[0] - self.smooth[0]), alpha * (p[1] - self.smooth[1])];
         self.smooth = [self.smooth[0] + step[0], self.smooth[1] + step[1]];
-        self.smooth_length += step[0].hypot(step[1]);
-        self.length += (p[0] - self.last[0]).hypot(p[1] - self.last[1]);
+        // √(x² + y²) rather than hypot (a libm call, 4 % of a 100 000-robot step): a step's
+        // motion is at most 10⁹ m/s · dt, far from overflow.
+        let length = |x: f64, y: f64| (x * x + y * y).sqrt();
+        self.smooth_length += length(step[0], step[1]);
+        self.length += length(p[0] - self.last[0], p[1] - self.last[1]);
         self.last = p;
     }
 
