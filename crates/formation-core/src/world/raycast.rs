@@ -76,8 +76,10 @@ pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max
     // scan it for the first occupied cell, then time that cell's boundary as the loop would.
     // Boundaries crossed before `s`, short of `clear` by a margin for the times' rounding
     // (a relative 1e-9 of the coordinates, far above it): none enters an occupied cell.
+    // Counted only where that passes over a few cells: in a cluttered map the count costs
+    // more than the cells it spares.
     let s = clear - 1e-9 * (clear + px.abs() + py.abs() + h);
-    let (nx, ny) = if s > 0.0 && dir[0].is_finite() && dir[1].is_finite() {
+    let (nx, ny) = if s > SKIP_AT_LEAST * h && dir[0].is_finite() && dir[1].is_finite() {
         if s > max {
             return None; // every cell within range is free
         }
@@ -138,6 +140,9 @@ pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max
         }
     }
 }
+
+/// The least clearance, in cells, that [`cast_dda_clear`] passes over rather than walks.
+const SKIP_AT_LEAST: f64 = 4.0;
 
 /// How many of the boundaries `k = 0, 1, …` of one axis the ray crosses at a time below `s`,
 /// boundary k's time being `((b + k·db)·h − p)·inv` as the traversal computes it (non-
