@@ -189,10 +189,11 @@ impl Scenario {
             c.point(&format!("leader.path[{i}]"), *p)?;
         }
         c.positive("leader.speed", self.leader.speed)?;
-        if self.leader.speed > crate::sim::SAFETY_LIMIT {
-            let got = number(self.leader.speed);
+        let limit = crate::sim::SAFETY_LIMIT;
+        if self.leader.speed > limit {
+            let (limit, got) = (number(limit), number(self.leader.speed));
             return Err(
-                c.fail("leader.speed", format!("must be at most 1e9 m/s, the bound on every speed (got {got})"))
+                c.fail("leader.speed", format!("must be at most {limit} m/s, the bound on every speed (got {got})"))
             );
         }
         if self.leader.plan && self.goal.is_none() {

@@ -341,9 +341,10 @@ impl Simulation {
         }
         if v[0].hypot(v[1]) > SAFETY_LIMIT {
             return Err(crate::Error::Command(format!(
-                "leader velocity [{}, {}] m/s is beyond the bound on every speed, 1e9 m/s",
+                "leader velocity [{}, {}] m/s is beyond the bound on every speed, {} m/s",
                 crate::error::number(v[0]),
-                crate::error::number(v[1])
+                crate::error::number(v[1]),
+                crate::error::number(SAFETY_LIMIT)
             )));
         }
         self.run.driver.set_velocity(v);

@@ -30,14 +30,15 @@ pub(crate) fn saturate(v: [f64; 2], max: f64) -> [f64; 2] {
     let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
     let max = if max > 0.0 { max } else { SAFETY_LIMIT };
     if n <= max {
-        v
-    } else if n.is_finite() && v[0].abs().max(v[1].abs()) * max < f64::MAX {
+        return v;
+    }
+    let m = v[0].abs().max(v[1].abs());
+    if n.is_finite() && m * max < f64::MAX {
         [v[0] * max / n, v[1] * max / n]
     } else {
         // A command near f64::MAX (the square or the product overflowed): the same
         // direction at length `max`, not inf / inf = NaN, scaled to the larger component
         // first (even hypot overflows past f64::MAX / √2).
-        let m = v[0].abs().max(v[1].abs());
         let u = [v[0] / m, v[1] / m];
         let s = max / u[0].hypot(u[1]);
         [u[0] * s, u[1] * s]

@@ -222,9 +222,7 @@ fn pad(width: usize, height: usize, occupied: &[bool]) -> PaddedBits {
     for (cy, cells) in occupied.chunks_exact(width.max(1)).take(height).enumerate() {
         let row = (cy + 1) * stride + 1;
         for (cx, &o) in cells.iter().enumerate() {
-            if !o {
-                out.set(row + cx, false);
-            }
+            out.set(row + cx, o);
         }
     }
     out

@@ -71,9 +71,6 @@ pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max
     }
     let mut tx = if dir[0] == 0.0 { f64::INFINITY } else { (bx * h - px) * inv_x };
     let mut ty = if dir[1] == 0.0 { f64::INFINITY } else { (by * h - py) * inv_y };
-    // A ray that cannot cross a boundary of the other axis within range (every ray along an
-    // axis, and bearings of ±90° whose cosine is 6e-17) visits a run of one row or column:
-    // scan it for the first occupied cell, then time that cell's boundary as the loop would.
     // Boundaries crossed before `s`, short of `clear` by a margin for the times' rounding
     // (a relative 1e-9 of the coordinates, far above it): none enters an occupied cell.
     // Counted only where that passes over a few cells: in a cluttered map the count costs
@@ -91,6 +88,9 @@ pub fn cast_dda_clear(grid: &OccupancyGrid, origin: [f64; 2], dir: [f64; 2], max
     } else {
         (0, 0)
     };
+    // A ray that cannot cross a boundary of the other axis within range (every ray along an
+    // axis, and bearings of ±90° whose cosine is 6e-17) visits a run of one row or column:
+    // scan it for the first occupied cell, then time that cell's boundary as the loop would.
     if ty > max && tx <= max && inv_x.is_finite() {
         let col = cx as usize + 1;
         let room = if up_x { row - 1 - col } else { col };
