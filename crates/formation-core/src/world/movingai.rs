@@ -3,7 +3,8 @@
 //! A `.map` file has four header lines, `type octile`, `height H`, `width W` and `map` (height
 //! and width may come in either order; any `type` name is accepted, since it does not change
 //! how the grid reads), then `H` rows of `W` characters. `.`, `G` and `S` are passable; `@`,
-//! `O`, `T`, `W` and every other character are blocked. Row 0 of the file is the top of the
+//! `O`, `T` and `W` are blocked; any other character is an error naming its line and column
+//! (a map that uses it is not one of the format's). Row 0 of the file is the top of the
 //! map, while [`RawGrid`] row 0 is the bottom, so rows are flipped. Lines may end in `\r\n`;
 //! blank lines after the last row are ignored, anything else there is an error (it means the
 //! height is wrong). The format is ASCII: a row's length is counted in bytes.
@@ -52,7 +53,8 @@ fn shown(line: &[u8]) -> String {
 /// * [`WorldError::Geometry`] when `resolution` is not a positive finite number.
 /// * [`WorldError::Io`] when the file cannot be read.
 /// * [`WorldError::Format`] with the line for a bad header, a row of the wrong width, missing
-///   rows (the line where the first missing row was expected) or extra lines after the rows.
+///   rows (the line where the first missing row was expected), extra lines after the rows, or
+///   a character that is not one of the format's terrain (with its column).
 pub fn load_movingai_map(path: &Path, resolution: f64) -> Result<RawGrid, WorldError> {
     if !(resolution.is_finite() && resolution > 0.0) {
         return Err(WorldError::Geometry(format!(
@@ -132,6 +134,17 @@ fn parse_map(path: &Path, bytes: &[u8], resolution: f64) -> Result<RawGrid, Worl
                 format!("map row {} contains a non-ASCII character", rows.len()),
             ));
         }
+        if let Some(col) = line.iter().position(|&c| terrain(c).is_none()) {
+            return Err(format_err(
+                path,
+                Some(line_no),
+                format!(
+                    "map row {} column {col} has `{}`, which is not a Moving AI terrain character (. G S @ O T W)",
+                    rows.len(),
+                    char::from(line[col])
+                ),
+            ));
+        }
         if line.len() != width {
             return Err(format_err(
                 path,
@@ -151,12 +164,19 @@ fn parse_map(path: &Path, bytes: &[u8], resolution: f64) -> Result<RawGrid, Worl
 
     let mut cells = Vec::with_capacity(total);
     for row in rows.iter().rev() {
-        cells.extend(row.iter().map(|&c| match c {
-            b'.' | b'G' | b'S' => Cell::Free,
-            _ => Cell::Occupied,
-        }));
+        cells.extend(row.iter().filter_map(|&c| terrain(c)));
     }
     Ok(RawGrid { width, height, resolution, origin: [0.0, 0.0], cells })
+}
+
+/// The cell a map character stands for: `.` ground, `G` ground, `S` swamp are passable; `@`
+/// and `O` out of bounds, `T` trees and `W` water are not; `None` for any other character.
+fn terrain(c: u8) -> Option<Cell> {
+    match c {
+        b'.' | b'G' | b'S' => Some(Cell::Free),
+        b'@' | b'O' | b'T' | b'W' => Some(Cell::Occupied),
+        _ => None,
+    }
 }
 
 /// `key value` (value absent for a lone word); `None` for an empty line or more than 2 words.
@@ -327,7 +347,7 @@ mod tests {
     #[test]
     fn characters_and_flip_on_a_small_map() {
         let s = Scratch::new("small");
-        let p = s.write("m.map", "type octile\r\nwidth 4\r\nheight 2\r\nmap\r\n.GS@\r\nOTWx\r\n\r\n");
+        let p = s.write("m.map", "type octile\r\nwidth 4\r\nheight 2\r\nmap\r\n.GS@\r\nOTWT\r\n\r\n");
         let raw = load_movingai_map(&p, 1.0).unwrap();
         use Cell::*;
         assert_eq!((raw.width, raw.height), (4, 2));
@@ -389,6 +409,8 @@ mod tests {
             ("", None, "ends inside the header"),
             ("type octile\nheight 99999\nwidth 99999\nmap\n", None, "cannot fit"),
             ("type octile\nheight 2\nwidth 3\nmap\n.\u{e9}\n...\n", Some(5), "non-ASCII"),
+            ("type octile\nheight 2\nwidth 3\nmap\n...\n.#.\n", Some(6), "row 1 column 1 has `#`"),
+            ("type octile\nheight 1\nwidth 3\nmap\n..x\n", Some(5), "row 0 column 2 has `x`"),
         ];
         for (i, &(content, line, needle)) in cases.iter().enumerate() {
             let p = s.write(&format!("bad{i}.map"), content);
