@@ -99,6 +99,34 @@ fn coincident_robots_separate_with_a_warning() {
 }
 
 #[test]
+fn a_leader_led_off_the_map_is_a_warning() {
+    let map = open_map();
+    let team = "[team]\nleader = [30.0, 30.0]\nfollowers = [[25.0, 30.0]]\n";
+    let off = |extra: &str| -> Vec<String> {
+        let sim = build(&map, &format!("{team}{extra}")).unwrap();
+        sim.warnings().iter().filter(|w| w.contains("outside the map")).cloned().collect()
+    };
+    // Inside the 60 m square, on its edge included: nothing to say.
+    assert_eq!(off("[leader]\npath = [[0.0, 60.0], [59.0, 1.0]]\n"), Vec::<String>::new());
+    let w = off("[leader]\npath = [[40.0, 30.0], [61.0, 30.0], [-5.0, 3.0]]\n");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].starts_with("leader.path[1] (61.000, 30.000) m is outside the map ([0.000, 60.000] x"), "{w:?}");
+    // A virtual leader may start anywhere; off the map it is named.
+    let virt = "[team]\nleader = [70.0, 30.0]\nfollowers = [[25.0, 30.0]]\n[leader]\nkind = \"virtual\"\n";
+    let sim = build(&map, virt).unwrap();
+    assert!(
+        sim.warnings()
+            .iter()
+            .any(|w| w.starts_with("the virtual leader starts at (70.000, 30.000) m, outside the map")),
+        "{:?}",
+        sim.warnings()
+    );
+    // A robot leader there is still an error.
+    let err = build(&map, "[team]\nleader = [70.0, 30.0]\nfollowers = [[25.0, 30.0]]\n").unwrap_err().to_string();
+    assert!(err.contains("team.leader") && err.contains("is outside the map"), "{err}");
+}
+
+#[test]
 fn a_robot_on_the_map_edge_is_an_error_naming_the_pixel() {
     // A follower pixel in the left column, a leader pixel in the bottom-right corner, and a
     // follower next to a wall: each is an error naming that pixel.

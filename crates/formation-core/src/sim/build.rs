@@ -111,19 +111,22 @@ impl Model {
         let first = usize::from(!leader_is_body);
         let specs: Vec<RobotSpec> =
             team.iter().enumerate().map(|(i, t)| scenario.robots.spec(t.2, i.saturating_sub(first))).collect();
+        let ([x0, y0], [x1, y1]) = (world.grid.origin(), world.grid.upper());
+        let off_map = |p: [f64; 2]| !((x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]));
+        let span = format!("[{}, {}] x [{}, {}] m", fixed(x0, 3), fixed(x1, 3), fixed(y0, 3), fixed(y1, 3));
+        let point = |p: [f64; 2]| format!("({}, {}) m", fixed(p[0], 3), fixed(p[1], 3));
         for (i, (p, source, _)) in team.iter().enumerate() {
             if i == 0 && !leader_is_body {
                 continue;
             }
             let r = specs[i].body.radius;
-            let ([x0, y0], [x1, y1]) = (world.grid.origin(), world.grid.upper());
             // The clearance is to the map's obstacles and edges, right from a centre inside
             // the map; from one outside it, nothing need be near.
-            let inside = (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]);
+            let inside = !off_map(*p);
             let clearance = world.clearance(*p);
             if !inside || clearance < r {
                 let who = if i == 0 { "the leader".to_string() } else { format!("follower {i}") };
-                let at = format!("{who} at ({}, {}) m", fixed(p[0], 3), fixed(p[1], 3));
+                let at = format!("{who} at {}", point(*p));
                 let message = if inside {
                     format!(
                         "{at} overlaps an obstacle or the map edge (clearance {} m < radius {} m)",
@@ -131,13 +134,7 @@ impl Model {
                         number(r)
                     )
                 } else {
-                    format!(
-                        "{at} is outside the map, which spans [{}, {}] x [{}, {}] m",
-                        fixed(x0, 3),
-                        fixed(x1, 3),
-                        fixed(y0, 3),
-                        fixed(y1, 3)
-                    )
+                    format!("{at} is outside the map, which spans {span}")
                 };
                 return Err(match source {
                     Source::Pixel(x, y) => WorldError::Pixel { path: map_path.clone(), x: *x, y: *y, message }.into(),
@@ -154,6 +151,21 @@ impl Model {
             warnings.push(format!(
                 "sim.kappa * sim.dt = {} >= 2: the damping overshoots every step and the run is unstable (it stays finite, but means nothing)",
                 number(kappa * dt)
+            ));
+        }
+        // A virtual leader or a waypoint off the map is legal but leads the team into its edge.
+        if !leader_is_body && off_map(team[0].0) {
+            warnings.push(format!(
+                "the virtual leader starts at {}, outside the map ({span}): the team can only press against its edge",
+                point(team[0].0)
+            ));
+        }
+        if !scenario.leader.plan
+            && let Some((k, p)) = scenario.leader.path.iter().enumerate().find(|(_, p)| off_map(**p))
+        {
+            warnings.push(format!(
+                "leader.path[{k}] {} is outside the map ({span}): the team can only press against its edge",
+                point(*p)
             ));
         }
         if let Some((k, o)) =
