@@ -118,25 +118,56 @@ pub fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result
 }
 
 /// The dotted key of the entry at byte `at` of TOML `text` as the `toml` crate writes it
-/// (`[a.b]` headers, `key = value` lines).
+/// (`[a.b]` headers, `key = value` lines), in its plain spelling ([`plain_key`]).
 fn key_at(text: &str, at: usize) -> Option<String> {
     let before = text.get(..at)?;
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
     let line = text[line_start..].lines().next()?;
     // A table header names itself.
     if let Some(header) = line.trim().strip_prefix('[') {
-        return header.trim_start_matches('[').split(']').next().map(|h| h.trim().to_string());
+        return header.trim_start_matches('[').split(']').next().map(plain_key);
     }
     let key = line.split_once('=').map(|(k, _)| k.trim()).filter(|k| !k.is_empty() && !k.starts_with('['));
     let table = before[..line_start].lines().rev().find_map(|l| {
         let l = l.trim();
-        l.strip_prefix('[').and_then(|h| h.trim_start_matches('[').split(']').next()).map(str::to_string)
+        l.strip_prefix('[').and_then(|h| h.trim_start_matches('[').split(']').next()).map(plain_key)
     });
-    match (table, key) {
+    match (table, key.map(plain_key)) {
         (Some(t), Some(k)) => Some(format!("{t}.{k}")),
-        (None, Some(k)) => Some(k.to_string()),
+        (None, Some(k)) => Some(k),
         (Some(t), None) => Some(t),
         (None, None) => None,
+    }
+}
+
+/// A dotted TOML key as one writes it plainly: `links."vehicle" . xi` is `links.vehicle.xi`;
+/// a part that needs quotes keeps them (`sim."a b"`). Escapes other than `\"` and `\\` are
+/// left as written.
+fn plain_key(raw: &str) -> String {
+    let (mut parts, mut part) = (Vec::new(), String::new());
+    let mut quote: Option<char> = None;
+    let mut chars = raw.trim().chars();
+    while let Some(c) = chars.next() {
+        match (quote, c) {
+            (Some('"'), '\\') => part.extend(chars.next()),
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), c) => part.push(c),
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '.') => parts.push(std::mem::take(&mut part)),
+            (None, c) if c.is_whitespace() => {}
+            (None, c) => part.push(c),
+        }
+    }
+    parts.push(part);
+    parts.iter().map(|p| quoted_if_needed(p)).collect::<Vec<_>>().join(".")
+}
+
+/// A key part bare when TOML allows it (`A-Za-z0-9_-`), else in double quotes.
+fn quoted_if_needed(part: &str) -> String {
+    if !part.is_empty() && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        part.to_string()
+    } else {
+        format!("{:?}", part)
     }
 }
 
@@ -145,7 +176,7 @@ fn key_at(text: &str, at: usize) -> Option<String> {
 /// …", read here and nowhere else), with the dotted key from the table `near` names (the key
 /// or table at the error's place), else [`ScenarioError::Parse`].
 fn parse_or_unknown(file: &str, line: Option<usize>, message: String, near: Option<String>) -> ScenarioError {
-    let field = message.split("unknown field `").nth(1).and_then(|s| s.split('`').next()).map(str::to_string);
+    let field = message.split("unknown field `").nth(1).and_then(|s| s.split('`').next()).map(quoted_if_needed);
     let file = file.to_string();
     match field {
         Some(field) => {
@@ -223,6 +254,14 @@ mod tests {
         assert_eq!(unknown(&bump, &[]).0, "links.leader.bump.c");
         assert_eq!(unknown(map, &[("links.vehicle.xii", "1.0")]).0, "links.vehicle.xii");
         assert_eq!(unknown(map, &[("physic.contacts", "\"none\"")]).0, "physic");
+        // Quoted parts are read as their plain key; a part that needs quotes keeps them.
+        assert_eq!(unknown(&format!("{map}[links.\"vehicle\"]\n\"xii\" = 1.0"), &[]).0, "links.vehicle.xii");
+        assert_eq!(
+            unknown(&format!("{map}[ links . 'leader' ]\nbump = {{ a = 9.0, c = 11.0 }}"), &[]).0,
+            "links.leader.bump.c"
+        );
+        assert_eq!(unknown(&format!("{map}[sim]\n\"d t\" = 1.0"), &[]).0, "sim.\"d t\"");
+        assert_eq!(unknown(&format!("{map}[\"sim\".\"a\\\"b\"]\nx = 1"), &[]).0, "sim.\"a\\\"b\"");
         // A known key with a wrong value is not unknown.
         assert!(matches!(parse(&format!("{map}[sim]\ndt = \"x\""), &[]), Err(ScenarioError::Parse { .. })));
     }
