@@ -174,8 +174,16 @@ def test_run_argument_errors(sim: Simulation):
         sim.run(10, every=0)
     with pytest.raises(TypeError, match="callable"):
         sim.run(10, callback=3)  # type: ignore[arg-type]
-    with pytest.raises(OverflowError):
-        sim.step(-1)
+    # A count out of range is an OverflowError whose traceback names the argument (a note).
+    for call, name in [
+        (lambda: sim.step(-1), "n"),
+        (lambda: sim.run(2**64), "n"),
+        (lambda: sim.run(5, every=-1), "every"),
+        (lambda: sim.reset(-3), "seed"),
+    ]:
+        with pytest.raises(OverflowError) as info:
+            call()
+        assert f"while processing '{name}'" in getattr(info.value, "__notes__", []), name
 
 
 def test_run_stops_when_arrived(tiny_world: Path):

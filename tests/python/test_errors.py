@@ -124,17 +124,36 @@ def test_containers_that_hold_themselves_are_refused(tiny_world: Path):
     # Without a bound on the nesting these overflow the native stack (a crash, no traceback).
     d: dict = {"world": {"map": "tiny.png"}}
     d["sim"] = d
-    with pytest.raises(ValueError, match=r"^sim\.sim\.sim.*: nested more than 32 deep"):
+    with pytest.raises(ScenarioError, match=r"^<dict>: sim\.sim\.sim.*: nested more than 32 deep") as info:
         Simulation.from_dict(d, base_dir=tiny_world.parent)
+    assert info.value.key.startswith("sim.sim.sim."), info.value.key
     loop: list = []
     loop.append(loop)
-    with pytest.raises(ValueError, match=r"leader\.path\[0\]\[0\].*nested more than 32 deep"):
+    with pytest.raises(ScenarioError, match=r"^overrides: leader\.path\[0\]\[0\].*nested more than 32 deep"):
         Simulation.from_file(tiny_world, overrides={"leader.path": loop})
     deep: dict = {}
     for _ in range(10_000):
         deep = {"a": deep}
-    with pytest.raises(ValueError, match="nested more than 32 deep"):
+    with pytest.raises(ScenarioError, match="nested more than 32 deep"):
         Simulation.from_dict({"world": {"map": "tiny.png"}, "sim": deep}, base_dir=tiny_world.parent)
+
+
+def test_integers_beyond_64_bits_name_their_key(tiny_world: Path):
+    for value, shown in [
+        (2**63, "9223372036854775808"),
+        (-(2**63) - 1, "-9223372036854775809"),
+        (10**400, "of 1329 bits"),
+        (10**5000, "of 16610 bits"),
+    ]:
+        with pytest.raises(ScenarioError, match=rf"^overrides: sim\.seed: integer {shown} does not fit") as info:
+            Simulation.from_file(tiny_world, overrides={"sim.seed": value})
+        assert info.value.key == "sim.seed"
+        with pytest.raises(ScenarioError, match=rf"^<dict>: sim\.steps: integer {shown} does not fit") as info:
+            d = {"world": {"map": "tiny.png"}, "sim": {"steps": value}}
+            Simulation.from_dict(d, base_dir=tiny_world.parent)
+        assert info.value.key == "sim.steps"
+    # The largest that fits goes through to the scenario's own check.
+    Simulation.from_file(tiny_world, overrides={"sim.seed": 2**63 - 1})
 
 
 def test_control_bytes_in_messages_are_escaped(tiny_world: Path):

@@ -6,27 +6,31 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
+use crate::errors;
+
 /// Deepest nesting of dicts and lists a value may have: a scenario has a few levels, and a
 /// container that holds itself would otherwise recurse until the stack overflows.
 const MAX_DEPTH: usize = 32;
 
-/// Converts a Python value to a TOML value; `key` is the dotted path, for messages.
+/// Converts a Python value to a TOML value; `key` is the dotted path and `file` what holds
+/// it (`<dict>`, `overrides`), for messages. A value TOML cannot hold (an integer beyond 64
+/// bits, nesting past [`MAX_DEPTH`]) is a `ScenarioError` naming the key; a type it has no
+/// spelling for, a `TypeError`.
 ///
 /// `bool`, `int`, `float`, `str`, `os.PathLike` (as a string), dicts with string keys,
 /// lists and tuples, nested at most [`MAX_DEPTH`] deep; anything with `tolist()` (NumPy
 /// arrays and scalars) is converted through it. `None` has no TOML spelling: leave the key
 /// out instead.
-pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
-    to_toml_at(value, key, 0)
+pub fn to_toml(value: &Bound<'_, PyAny>, file: &str, key: &str) -> PyResult<toml::Value> {
+    to_toml_at(value, file, key, 0)
 }
 
 /// [`to_toml`] of a value `depth` containers down.
-fn to_toml_at(value: &Bound<'_, PyAny>, key: &str, depth: usize) -> PyResult<toml::Value> {
+fn to_toml_at(value: &Bound<'_, PyAny>, file: &str, key: &str, depth: usize) -> PyResult<toml::Value> {
     let name = if key.is_empty() { "the value" } else { key };
+    let invalid = |message: String| errors::invalid(value.py(), file, name, message);
     if depth > MAX_DEPTH {
-        return Err(PyValueError::new_err(format!(
-            "{name}: nested more than {MAX_DEPTH} deep (a dict or list that contains itself?)"
-        )));
+        return Err(invalid(format!("nested more than {MAX_DEPTH} deep (a dict or list that contains itself?)")));
     }
     // `bool` before `int`: in Python a bool is an int.
     if let Ok(b) = value.cast::<PyBool>() {
@@ -35,7 +39,12 @@ fn to_toml_at(value: &Bound<'_, PyAny>, key: &str, depth: usize) -> PyResult<tom
     if value.is_instance_of::<PyInt>() {
         return match value.extract::<i64>() {
             Ok(i) => Ok(toml::Value::Integer(i)),
-            Err(_) => Err(PyValueError::new_err(format!("{name}: integer {value} does not fit in 64 bits"))),
+            Err(_) => {
+                // Python's str() of an int past 4 300 digits raises: show a long one by its size.
+                let bits: u64 = value.call_method0("bit_length")?.extract()?;
+                let shown = if bits <= 128 { value.to_string() } else { format!("of {bits} bits") };
+                Err(invalid(format!("integer {shown} does not fit in a signed 64-bit integer")))
+            }
         };
     }
     if value.is_instance_of::<PyFloat>() {
@@ -45,13 +54,13 @@ fn to_toml_at(value: &Bound<'_, PyAny>, key: &str, depth: usize) -> PyResult<tom
         return Ok(toml::Value::String(s.to_str()?.to_string()));
     }
     if let Ok(d) = value.cast::<PyDict>() {
-        return Ok(toml::Value::Table(table_at(d, key, depth + 1)?));
+        return Ok(toml::Value::Table(table_at(d, file, key, depth + 1)?));
     }
     if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
         let items = value
             .try_iter()?
             .enumerate()
-            .map(|(i, item)| to_toml_at(&item?, &format!("{key}[{i}]"), depth + 1))
+            .map(|(i, item)| to_toml_at(&item?, file, &format!("{key}[{i}]"), depth + 1))
             .collect::<PyResult<Vec<_>>>()?;
         return Ok(toml::Value::Array(items));
     }
@@ -66,7 +75,7 @@ fn to_toml_at(value: &Bound<'_, PyAny>, key: &str, depth: usize) -> PyResult<tom
         let plain = value.call_method0("tolist")?;
         // Guard against a `tolist` that returns an object of the same kind forever.
         if !plain.is(value) && !plain.hasattr("tolist")? {
-            return to_toml_at(&plain, key, depth);
+            return to_toml_at(&plain, file, key, depth);
         }
     }
     let kind = value.get_type().name()?;
@@ -74,13 +83,13 @@ fn to_toml_at(value: &Bound<'_, PyAny>, key: &str, depth: usize) -> PyResult<tom
     Err(PyTypeError::new_err(format!("{name}: a value of type {kind} has no TOML equivalent{hint}")))
 }
 
-/// Converts a dict with string keys to a TOML table.
-pub fn dict_to_table(d: &Bound<'_, PyDict>, prefix: &str) -> PyResult<toml::Table> {
-    table_at(d, prefix, 0)
+/// Converts a dict with string keys to a TOML table (`file` names it in messages).
+pub fn dict_to_table(d: &Bound<'_, PyDict>, file: &str) -> PyResult<toml::Table> {
+    table_at(d, file, "", 0)
 }
 
 /// [`dict_to_table`] of a dict `depth` containers down.
-fn table_at(d: &Bound<'_, PyDict>, prefix: &str, depth: usize) -> PyResult<toml::Table> {
+fn table_at(d: &Bound<'_, PyDict>, file: &str, prefix: &str, depth: usize) -> PyResult<toml::Table> {
     let mut table = toml::Table::new();
     for (k, v) in d.iter() {
         let Ok(k) = k.cast::<PyString>() else {
@@ -90,7 +99,7 @@ fn table_at(d: &Bound<'_, PyDict>, prefix: &str, depth: usize) -> PyResult<toml:
         };
         let k = k.to_str()?.to_string();
         let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-        table.insert(k, to_toml_at(&v, &path, depth)?);
+        table.insert(k, to_toml_at(&v, file, &path, depth)?);
     }
     Ok(table)
 }
@@ -98,7 +107,7 @@ fn table_at(d: &Bound<'_, PyDict>, prefix: &str, depth: usize) -> PyResult<toml:
 /// An override `value` as the TOML text the core's `KEY=VALUE` parser reads: strings are
 /// quoted, bools lowercase, numbers exact (shortest round-trip).
 pub fn override_text(value: &Bound<'_, PyAny>, key: &str) -> PyResult<String> {
-    Ok(to_toml(value, key)?.to_string())
+    Ok(to_toml(value, "overrides", key)?.to_string())
 }
 
 /// Reads an array-like of real numbers as a float64 array; `what` names the argument and

@@ -173,6 +173,11 @@ fn os_error(py: Python<'_>, path: &Path, source: &std::io::Error) -> PyErr {
     }
 }
 
+/// The `ScenarioError` of an impossible value at `key` of `file`, with `key` and `path` set.
+pub fn invalid(py: Python<'_>, file: &str, key: &str, message: String) -> PyErr {
+    to_py(py, ScenarioError::Invalid { file: file.into(), key: key.into(), message }.into())
+}
+
 /// Maps a core error onto the exception tree; every exception carries its [`Place`].
 pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
     match error {
