@@ -67,7 +67,7 @@ impl Profile for Conic {
 /// The largest `r²` whose square root is at most `d`: `r² > squared_at_most(d)` exactly
 /// when `√r² > d` (√ correctly rounded, as the scalar path takes it), whichever way a
 /// kernel approximates `√r²`.
-fn squared_at_most(d: f64) -> f64 {
+pub(super) fn squared_at_most(d: f64) -> f64 {
     if !d.is_finite() || d <= 0.0 {
         return d * d.abs();
     }

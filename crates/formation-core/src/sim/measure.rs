@@ -284,14 +284,20 @@ impl Measurements {
     /// contacts against the previous step's. A pair touches when its centres are closer than
     /// its radii (within [`CONTACT_SLACK`]), and stays in contact until it parts by [`CONTACT_HYSTERESIS`]; each new
     /// contact is a collision.
+    ///
+    /// The search's pairs and the previous contacts are both sorted by `(a, b)`, so one walk
+    /// along both finds each pair's previous state (a binary search a pair was 40 % of a
+    /// collapsed 1 024-robot team's step, with tens of thousands of pairs in reach).
     fn update_contacts(&mut self, radius: &[f64]) {
         self.next_contacts.clear();
+        let mut before = self.contacts.iter().copied().peekable();
         for p in &self.search.found {
             self.min_pair = self.min_pair.min(p.d);
             let (a, b) = (p.a as usize, p.b as usize);
             let touch = radius[a] + radius[b];
             let key = (p.a, p.b);
-            let was = self.contacts.binary_search(&key).is_ok();
+            while before.next_if(|&k| k < key).is_some() {}
+            let was = before.next_if_eq(&key).is_some();
             if p.d < touch + CONTACT_SLACK || (was && p.d <= touch + CONTACT_HYSTERESIS) {
                 self.collisions += u64::from(!was);
                 // The search's pairs come sorted, so these do too.

@@ -16,6 +16,8 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
+use super::kernel::squared_at_most;
+
 /// Candidates a rayon task takes (fixed: see the module doc). Small enough that a crowded
 /// team of a thousand, every robot a candidate, splits across threads.
 const CHUNK: usize = 256;
@@ -168,6 +170,8 @@ impl PairSearch {
             self.pieces.resize(pieces, Vec::new());
         }
         let (order, starts, members, at) = (&self.order, &self.starts, &self.members, &self.at);
+        // `r² ≤ reach2` exactly when `√r² ≤ reach`: the root only for the pairs kept.
+        let reach2 = squared_at_most(reach);
         self.pieces[..pieces].par_iter_mut().enumerate().for_each(|(piece, out)| {
             out.clear();
             for &a in &order[piece * CHUNK..((piece + 1) * CHUNK).min(n)] {
@@ -179,9 +183,9 @@ impl PairSearch {
                             continue;
                         }
                         let (dx, dy) = (xj - x[a], yj - y[a]);
-                        let d = (dx * dx + dy * dy).sqrt();
-                        if d <= reach {
-                            out.push(Near { a: a as u32, b: j as u32, d });
+                        let r2 = dx * dx + dy * dy;
+                        if r2 <= reach2 {
+                            out.push(Near { a: a as u32, b: j as u32, d: r2.sqrt() });
                         }
                     }
                 }
