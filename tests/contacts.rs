@@ -219,3 +219,31 @@ fn a_holonomic_teams_metrics_agree_with_its_trajectory_every_step() {
         }
     }
 }
+
+/// The contact model's stress case: 1 024 bodies that all-to-all cubic-log links press into
+/// a jam 30 bodies across. Each correction crosses about one body a sweep, so it takes many
+/// sweeps of the pairs in order (Gauss–Seidel) to hold them apart: the deepest overlap over
+/// the collapse stays within 1 cm (6.2 mm measured, in its first steps; 1 mm once jammed);
+/// the 8 simultaneous sweeps this model once had left 40 cm, 64 in order 2.3 cm. The least
+/// pair distance is the trajectory's.
+#[test]
+fn a_jammed_crowd_stays_apart() {
+    let mut sim = load("worlds/scale/collapse1024.toml", &[]);
+    assert_eq!(sim.positions().len(), 1025);
+    let (mut deepest, mut least) = (f64::NEG_INFINITY, f64::INFINITY);
+    for _ in 0..300 {
+        let (p, r) = (sim.positions(), sim.radii());
+        for a in 0..p.len() {
+            for b in a + 1..p.len() {
+                let d = (p[a][0] - p[b][0]).hypot(p[a][1] - p[b][1]);
+                least = least.min(d);
+                deepest = deepest.max(r[a] + r[b] - d);
+            }
+        }
+        sim.step();
+    }
+    assert!(deepest <= 1e-2, "the jam overlaps by {deepest} m");
+    assert!(deepest > 0.0 && sim.metrics().collisions > 1000, "the crowd jams: {deepest} m, {:?}", sim.metrics());
+    let min_pair = sim.metrics().min_pair_distance_m.unwrap();
+    assert!((min_pair - least).abs() <= 1e-12 * least, "min_pair_distance_m {min_pair} vs {least}");
+}

@@ -4,9 +4,11 @@
 //!
 //! After each integration step:
 //!
-//! 1. **Positions.** Overlaps are projected out, a few sweeps of: every overlapping pair of
-//!    discs pushed apart along the line of centres, each body by the other's share of the
-//!    pair's mass (`m_b / (m_a + m_b)` of the depth; holonomic robots are unit masses), then every body overlapping an
+//! 1. **Positions.** Overlaps are projected out, in sweeps (until none is deeper than 1 nm,
+//!    at most [`SWEEPS`]) of: every overlapping pair of discs, in the pair list's order,
+//!    pushed apart along the line of centres from where the pairs before it left them
+//!    (Gauss–Seidel), each body by the other's share of the pair's mass (`m_b / (m_a + m_b)`
+//!    of the depth; holonomic robots are unit masses), then every body overlapping an
 //!    obstacle pushed out along the direction from the nearest obstacle point (the cell
 //!    squares of the occupancy grid, the same geometry as the clearance metric). A body that
 //!    still overlaps an obstacle by more than [`TOLERANCE`] afterwards (pressed in by
@@ -44,9 +46,12 @@ use crate::world::grid::OccupancyGrid;
 /// The largest overlap (m) a body may keep after the projection; beyond it, it goes back.
 pub const TOLERANCE: f64 = 1e-3;
 
-/// Sweeps of the position projection at most (a step's overlaps are a step's motion deep,
-/// so one or two sweeps usually leave nothing).
-const SWEEPS: usize = 8;
+/// Sweeps of the position projection at most. A step's overlaps are a step's motion deep,
+/// so one or two sweeps usually leave nothing; a crowd its links press together needs many
+/// more, a correction crossing about one body a sweep: in `worlds/scale/collapse1024.toml`
+/// (1 024 bodies, 30 across) 256 hold the deepest overlap at 1 mm, where 128 left 7 mm,
+/// 64 left 2.3 cm and the 8 simultaneous (Jacobi) sweeps this model had before, 40 cm.
+const SWEEPS: usize = 256;
 
 /// An overlap below this (m) is done with: a sweep stops once every overlap is this small.
 const DONE: f64 = 1e-9;
@@ -121,7 +126,6 @@ pub(crate) struct Contacts {
     searches: u64,
     #[cfg(test)]
     steps_with_pairs: u64,
-    push: Vec<[f64; 2]>,
     /// The team's largest radius and HP offset, fixed for a simulation.
     extent: Option<(f64, f64)>,
 }
@@ -202,7 +206,6 @@ impl Contacts {
         if self.pair_candidates.is_empty() && self.wall_candidates.is_empty() {
             return;
         }
-        self.push.resize(n, [0.0; 2]);
         #[cfg(test)]
         {
             self.steps_with_pairs += u64::from(!self.pair_candidates.is_empty());
@@ -259,13 +262,13 @@ impl Contacts {
         }
     }
 
-    /// One sweep over the overlapping pairs (all pushes from the same positions, applied
-    /// together); returns the deepest overlap found.
+    /// One sweep over the overlapping pairs in the list's order, each pair pushed apart from
+    /// where the pairs before it left its bodies (Gauss–Seidel); returns the deepest overlap
+    /// found.
     fn push_apart(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) -> f64 {
         let (bodies, radius) = (scene.bodies, scene.radius);
         let mut deepest: f64 = 0.0;
         self.refresh_pairs(s, reach);
-        let mut any = false;
         for p in listed(&self.search.found, &self.is_candidate) {
             let (a, b, d) = measured(p, s);
             let depth = radius[a] + radius[b] - d;
@@ -276,18 +279,10 @@ impl Contacts {
             let nrm = normal(s, a, b, d);
             let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
             let (wa, wb) = (mb / (ma + mb), ma / (ma + mb));
-            self.push[a][0] -= wa * depth * nrm[0];
-            self.push[a][1] -= wa * depth * nrm[1];
-            self.push[b][0] += wb * depth * nrm[0];
-            self.push[b][1] += wb * depth * nrm[1];
-            any = true;
-        }
-        if any {
-            for &i in &self.pair_candidates {
-                s.x[i] += self.push[i][0];
-                s.y[i] += self.push[i][1];
-                self.push[i] = [0.0; 2];
-            }
+            s.x[a] -= wa * depth * nrm[0];
+            s.y[a] -= wa * depth * nrm[1];
+            s.x[b] += wb * depth * nrm[0];
+            s.y[b] += wb * depth * nrm[1];
         }
         deepest
     }
@@ -430,12 +425,13 @@ mod tests {
     use std::path::Path;
 
     /// Test 7a's differential crowd packed tighter than its bodies (d0 below the diameter);
-    /// and its robots made holonomic and fast (12 m/s: a step's motion, 12 cm, is more than
-    /// half the least skin), packed tighter still.
+    /// and its robots made holonomic and fast (24 m/s and 400 N: a step's motion, up to 24 cm,
+    /// is more than half the least skin), packed tighter still.
     const SLOW: &[(&str, &str)] = &[("links.vehicle.d0", "0.45")];
     const FAST: &[(&str, &str)] = &[
         ("robots.kind", "\"holonomic\""),
-        ("sim.v_max", "12.0"),
+        ("sim.v_max", "24.0"),
+        ("sim.f_max", "400.0"),
         ("links.vehicle.d0", "0.3"),
         ("robots.radius", "0.3"),
     ];
