@@ -49,8 +49,9 @@ pub const TOLERANCE: f64 = 1e-3;
 /// Sweeps of the position projection at most. A step's overlaps are a step's motion deep,
 /// so one or two sweeps usually leave nothing; a crowd its links press together needs many
 /// more, a correction crossing about one body a sweep: in `worlds/scale/collapse1024.toml`
-/// (1 024 bodies, 30 across) 256 hold the deepest overlap at 1 mm, where 128 left 7 mm,
-/// 64 left 2.3 cm and the 8 simultaneous (Jacobi) sweeps this model had before, 40 cm.
+/// (1 024 bodies, 30 across) 256 hold the deepest overlap at 1 mm once jammed (6.2 mm in
+/// the collapse), where 128 left 7 mm, 64 left 2.3 cm, the 8 simultaneous (Jacobi) sweeps
+/// this model had before 40 cm, and 256 alternating forward and backward 3 mm.
 const SWEEPS: usize = 256;
 
 /// An overlap below this (m) is done with: a sweep stops once every overlap is this small.
