@@ -169,8 +169,10 @@ impl PySimulation {
         text_signature = "(d, base_dir='.', seed=None)"
     )]
     fn from_dict(py: Python<'_>, d: &Bound<'_, PyDict>, base_dir: PathBuf, seed: Option<u64>) -> PyResult<Self> {
-        let table = convert::dict_to_table(d, "<dict>")?;
-        let scenario = Scenario::from_table(table, "<dict>", &base_dir, &[]).map_err(formation_core::Error::from);
+        // What messages call the dict, as they name a file.
+        const SOURCE: &str = "<dict>";
+        let table = convert::dict_to_table(d, SOURCE)?;
+        let scenario = Scenario::from_table(table, SOURCE, &base_dir, &[]).map_err(formation_core::Error::from);
         build(py, scenario, seed)
     }
 

@@ -167,7 +167,7 @@ fn quoted_if_needed(part: &str) -> String {
     if !part.is_empty() && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
         part.to_string()
     } else {
-        format!("{:?}", part)
+        format!("{part:?}")
     }
 }
 
