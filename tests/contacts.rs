@@ -222,10 +222,11 @@ fn a_holonomic_teams_metrics_agree_with_its_trajectory_every_step() {
 
 /// The contact model's stress case: 1 024 bodies that all-to-all cubic-log links press into
 /// a jam 30 bodies across. Each correction crosses about one body a sweep, so it takes many
-/// sweeps of the pairs in order (Gauss–Seidel) to hold them apart: the deepest overlap over
-/// the collapse stays within 1 cm (6.2 mm measured, in its first steps; 1 mm once jammed);
-/// the 8 simultaneous sweeps this model once had left 40 cm, 64 in order 2.3 cm. The least
-/// pair distance is the trajectory's.
+/// sweeps of the pairs in order (Gauss–Seidel) to hold them apart, and the impulses of its
+/// velocity pass found together: the deepest overlap over the collapse stays within 3 mm
+/// (1.3 mm measured). The 8 simultaneous sweeps this model once had left 40 cm, 64 in order
+/// 2.3 cm, and 256 with a velocity pass of one sweep 6.2 mm. The least pair distance is the
+/// trajectory's.
 #[test]
 fn a_jammed_crowd_stays_apart() {
     let mut sim = load("worlds/scale/collapse1024.toml", &[]);
@@ -242,8 +243,36 @@ fn a_jammed_crowd_stays_apart() {
         }
         sim.step();
     }
-    assert!(deepest <= 1e-2, "the jam overlaps by {deepest} m");
+    assert!(deepest <= 3e-3, "the jam overlaps by {deepest} m");
     assert!(deepest > 0.0 && sim.metrics().collisions > 1000, "the crowd jams: {deepest} m, {:?}", sim.metrics());
     let min_pair = sim.metrics().min_pair_distance_m.unwrap();
     assert!((min_pair - least).abs() <= 1e-12 * least, "min_pair_distance_m {min_pair} vs {least}");
+}
+
+/// The inelastic velocity pass leaves no contact approaching: in the collapsing crowd,
+/// after every step, touching bodies close on each other at most a fraction of the speed
+/// they arrive at, and once the crowd has jammed (from step 150) hardly at all. Sweeps
+/// from nothing, as this model once had, left touching pairs closing at metres a second
+/// (8.8 m/s measured, one sweep): removing one pair's approach passes it on to the next.
+#[test]
+fn a_jam_leaves_no_contact_approaching() {
+    let mut sim = load("worlds/scale/collapse1024.toml", &[]);
+    let (mut collapsing, mut jammed): (f64, f64) = (0.0, 0.0);
+    for step in 0..300 {
+        sim.step();
+        let (p, v, r) = (sim.positions(), sim.velocities(), sim.radii());
+        let fastest = if step < 150 { &mut collapsing } else { &mut jammed };
+        for a in 0..p.len() {
+            for b in a + 1..p.len() {
+                let (dx, dy) = (p[b][0] - p[a][0], p[b][1] - p[a][1]);
+                let d = dx.hypot(dy);
+                if d <= r[a] + r[b] + CONTACT_SLACK {
+                    let closing = -((v[b][0] - v[a][0]) * dx + (v[b][1] - v[a][1]) * dy) / d;
+                    *fastest = fastest.max(closing);
+                }
+            }
+        }
+    }
+    assert!(collapsing <= 0.5, "touching bodies close at {collapsing} m/s in the collapse");
+    assert!(jammed <= 0.05, "touching bodies close at {jammed} m/s in the jam");
 }

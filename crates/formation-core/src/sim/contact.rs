@@ -4,7 +4,7 @@
 //!
 //! After each integration step:
 //!
-//! 1. **Positions.** Overlaps are projected out, in sweeps (until none is deeper than 1 nm,
+//! 1. **Positions.** Overlaps are projected out, in sweeps (until none is deeper than 1 µm,
 //!    at most [`SWEEPS`]) of: every overlapping pair of discs, in the pair list's order,
 //!    pushed apart along the line of centres from where the pairs before it left them
 //!    (Gauss–Seidel), each body by the other's share of the pair's mass (`m_b / (m_a + m_b)`
@@ -15,13 +15,16 @@
 //!    others, or its centre already inside a wall) goes back along its step, from where it
 //!    was at t (clear of the walls), to the last point clear of them, and stops. Overlaps between bodies that the sweeps leave (a jam, a team
 //!    placed overlapping) carry over to the next step's sweeps.
-//! 2. **Velocities** (inelastic). For each pair in contact the approaching part of the
-//!    relative normal velocity is removed by equal and opposite impulses
-//!    (`Δv_a = m_b/(m_a+m_b) w n̂`, `Δv_b = −m_a/(m_a+m_b) w n̂`, `w = (v_b − v_a)·n̂ < 0`),
-//!    and against an obstacle the velocity's component into it. A differential robot keeps
-//!    its non-holonomic constraint: its new velocity is projected back on its heading (the
-//!    wheels take the lateral part), so it never slides sideways; its turn rate is kept. A
-//!    body's speed stays within `sim.v_max`.
+//! 2. **Velocities** (inelastic). Each pair in contact or within [`NEAR`] of it gets an
+//!    equal and opposite impulse that removes the approaching part of its relative normal
+//!    velocity (`Δv_a = −m_b/(m_a+m_b) λ n̂`, `Δv_b = m_a/(m_a+m_b) λ n̂`, `λ ≥ 0`) beyond
+//!    what closes its gap in a step, and a body at an obstacle loses its velocity into it
+//!    the same way. The impulses are found together, by sequential impulses in sweeps
+//!    (projected Gauss–Seidel, each pair's from the last step's), so that in a jam the
+//!    pair that gives way does not pass the approach on to the next. A differential robot
+//!    keeps its non-holonomic constraint: a velocity a contact changes is projected back
+//!    on its heading (the wheels take the lateral part), so it never slides sideways; its
+//!    turn rate is kept. A body's speed stays within `sim.v_max`.
 //!
 //! Only bodies that can touch are visited: pairs among the robots whose nearest distance
 //! (measured by the pair pass at t) less this step's motion is within contact reach, and
@@ -49,17 +52,36 @@ pub const TOLERANCE: f64 = 1e-3;
 /// Sweeps of the position projection at most. A step's overlaps are a step's motion deep,
 /// so one or two sweeps usually leave nothing; a crowd its links press together needs many
 /// more, a correction crossing about one body a sweep: in `worlds/scale/collapse1024.toml`
-/// (1 024 bodies, 30 across) 256 hold the deepest overlap at 1 mm once jammed (6.2 mm in
-/// the collapse), where 128 left 7 mm, 64 left 2.3 cm, the 8 simultaneous (Jacobi) sweeps
-/// this model had before 40 cm, and 256 alternating forward and backward 3 mm.
+/// (1 024 bodies, 30 across) 256 hold the deepest overlap at 1.3 mm, where 128 left 7 mm, 64
+/// left 2.3 cm, the 8 simultaneous (Jacobi) sweeps this model had before 40 cm, and 256
+/// alternating forward and backward 3 mm (all but the 1.3 mm with the one-sweep velocity
+/// pass this model had before, which left 6.2 mm). The velocity pass's sweeps have the same
+/// bound.
 const SWEEPS: usize = 256;
 
-/// An overlap below this (m) is done with: a sweep stops once every overlap is this small.
+/// An overlap below this (m) is left as it is.
 const DONE: f64 = 1e-9;
 
+/// The sweeps stop once no overlap is deeper than this (m): a micrometre, the gap within
+/// which the metrics count bodies as touching ([`crate::metrics::CONTACT_SLACK`]). A jam's
+/// last sweeps took its deepest overlap from 1 µm to 1 nm, half of all its sweeps, for
+/// nothing any metric sees; a contact of a few bodies is resolved exactly before.
+const SETTLED: f64 = 1e-6;
+
+/// The velocity sweeps stop once no contact approaches faster than its allowance by more
+/// than this (m/s): a centimetre a second, which a step of up to 0.1 s closes by at most
+/// [`TOLERANCE`], and which the next step's projection takes out. A jam's sequential
+/// impulses come within it in a few sweeps from the last step's, and within a millimetre a
+/// second only after hundreds (a crowd's over-constrained contacts converge slowly).
+const STILL: f64 = 1e-2;
+
 /// Two bodies, or a body and an obstacle, this close beyond touching (m) are in contact for
-/// the velocity pass: the projection leaves them touching up to rounding.
-const TOUCHING: f64 = 1e-7;
+/// the velocity pass, speculatively: they may close by their gap in the next step, no
+/// faster. The projection leaves a jam's touching bodies up to [`SETTLED`] apart, apart
+/// one step and overlapping the next: a pair that left the contacts at each such gap lost
+/// its impulse (tens of m/s in a crowd's chains of contacts), rebuilt from nothing the next
+/// step.
+const NEAR: f64 = TOLERANCE;
 
 /// Robots a rayon task of the per-robot passes takes at least.
 const TASK: usize = 4096;
@@ -92,6 +114,8 @@ pub(crate) struct Scene<'a> {
     pub first: usize,
     /// The speed limit (m/s; 0 = none): a body pushed by another keeps to it.
     pub v_max: f64,
+    /// The step (s): a contact's gap closes in it at most.
+    pub dt: f64,
 }
 
 /// The contact pass's buffers, reused from step to step.
@@ -109,6 +133,15 @@ pub(crate) struct Contacts {
     /// candidates, which its uses leave out.
     is_candidate: Vec<bool>,
     wall_candidates: Vec<usize>,
+    /// The velocity pass's contacts (pairs, and bodies with an obstacle's normal), and the
+    /// bodies it changed (each once, marked in `is_touched`).
+    pair_contacts: Vec<PairContact>,
+    wall_contacts: Vec<(usize, [f64; 2], f64)>,
+    touched: Vec<usize>,
+    is_touched: Vec<bool>,
+    /// The last velocity pass's impulses, by pair (`a << 32 | b`, sorted): where the next
+    /// step's pass starts from.
+    impulses: Vec<(u64, f64)>,
     search: PairSearch,
     /// Each body's centre at the last search, NaN for a body the search did not take
     /// (empty: no search yet). The list holds from step to step while it can.
@@ -205,20 +238,25 @@ impl Contacts {
             self.near_candidates.push(0);
         }
         if self.pair_candidates.is_empty() && self.wall_candidates.is_empty() {
+            self.impulses.clear();
             return;
         }
         #[cfg(test)]
         {
             self.steps_with_pairs += u64::from(!self.pair_candidates.is_empty());
         }
+        // The pairs that can be in contact: two of the largest bodies up to NEAR apart
+        // (without the allowance the velocity pass missed the touching pairs of equal bodies
+        // that the projection left a rounding error apart rather than within).
+        let reach = 2.0 * r_max + NEAR;
         for _ in 0..SWEEPS {
-            let deepest = self.push_apart(s, scene, 2.0 * r_max).max(self.push_out(s, scene));
-            if deepest <= DONE {
+            let deepest = self.push_apart(s, scene, reach).max(self.push_out(s, scene));
+            if deepest <= SETTLED {
                 break;
             }
         }
         self.revert_overlapping(s, scene);
-        self.stop_approaching(s, scene, 2.0 * r_max);
+        self.stop_approaching(s, scene, reach);
     }
 
     /// Searches the pairs of the candidates and of the bodies near being one out to `reach`
@@ -351,52 +389,157 @@ impl Contacts {
         }
     }
 
-    /// The inelastic velocity pass: contact pairs in index order, then obstacle contacts,
-    /// then differential robots back on their headings.
+    /// The inelastic velocity pass: each contact pair's impulse (a relative normal velocity
+    /// `λ ≥ 0` given to the pair, `Δv_a = −m_b/(m_a+m_b) λ n̂`, `Δv_b = m_a/(m_a+m_b) λ n̂`),
+    /// found by sequential impulses (projected Gauss–Seidel) in sweeps, until no contact
+    /// approaches faster than its allowance by more than [`STILL`], at most [`SWEEPS`]. A
+    /// pair `g ≥ 0` apart may close at `g/dt` (`w = (v_b − v_a)·n̂ ≥ −g/dt`; touching, not
+    /// at all): each pair in the list's order takes the impulse that stops the rest of its
+    /// approach from where the pairs before it left its bodies (`λ ← max(λ − w − g/dt, 0)`:
+    /// it may give back what it gave, never pull); then each body at an obstacle loses its
+    /// velocity into it beyond the same allowance. Each body a contact changes is made
+    /// admissible again ([`admit`]: a differential robot on its heading, within
+    /// `sim.v_max`). A pair starts from its impulse of the last step (warm start): in a jam
+    /// the impulses one step needs are close to the last step's, where sweeps from nothing
+    /// cross the jam about one body a sweep. One sweep from nothing, as this model once had,
+    /// left a jam's touching bodies closing at metres a second.
     fn stop_approaching(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) {
         let (bodies, radius) = (scene.bodies, scene.radius);
-        let mut touched = Vec::new();
         self.refresh_pairs(s, reach);
+        // The contacts and their normals (the positions stay put while the velocities move),
+        // each with its last impulse.
+        self.pair_contacts.clear();
         for p in listed(&self.search.found, &self.is_candidate) {
             let (a, b, d) = measured(p, s);
-            if d > reach || d > radius[a] + radius[b] + TOUCHING {
-                continue;
-            }
-            let nrm = normal(s, a, b, d);
-            let w = (s.vx[b] - s.vx[a]) * nrm[0] + (s.vy[b] - s.vy[a]) * nrm[1];
-            if w < 0.0 {
+            let gap = d - radius[a] - radius[b];
+            if d <= reach && gap <= NEAR {
                 let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
-                let (wa, wb) = (mb / (ma + mb) * w, ma / (ma + mb) * w);
-                s.vx[a] += wa * nrm[0];
-                s.vy[a] += wa * nrm[1];
-                s.vx[b] -= wb * nrm[0];
-                s.vy[b] -= wb * nrm[1];
-                touched.extend([a, b]);
+                let key = (a as u64) << 32 | b as u64;
+                let impulse = self.impulses.binary_search_by_key(&key, |&(k, _)| k).map_or(0.0, |k| self.impulses[k].1);
+                let (share, closing) = ([mb / (ma + mb), ma / (ma + mb)], gap.max(0.0) / scene.dt);
+                let mut contact = PairContact { a, b, normal: normal(s, a, b, d), share, closing, impulse: 0.0 };
+                contact.apply(s, impulse);
+                self.pair_contacts.push(contact);
             }
         }
+        self.wall_contacts.clear();
         for &i in &self.wall_candidates {
             let q = [s.x[i], s.y[i]];
-            let Some((p, d)) = scene.grid.nearest_within(q, radius[i] + TOUCHING) else { continue };
-            if d == 0.0 {
-                continue;
-            }
-            let nrm = [(q[0] - p[0]) / d, (q[1] - p[1]) / d];
-            let into = s.vx[i] * nrm[0] + s.vy[i] * nrm[1];
-            if into < 0.0 {
-                s.vx[i] -= into * nrm[0];
-                s.vy[i] -= into * nrm[1];
-                touched.push(i);
+            let Some((p, d)) = scene.grid.nearest_within(q, radius[i] + NEAR) else { continue };
+            if d > 0.0 {
+                let closing = (d - radius[i]).max(0.0) / scene.dt;
+                self.wall_contacts.push((i, [(q[0] - p[0]) / d, (q[1] - p[1]) / d], closing));
             }
         }
-        for i in touched {
-            let v = saturate([s.vx[i], s.vy[i]], scene.v_max);
-            (s.vx[i], s.vy[i]) = (v[0], v[1]);
+        self.is_touched.resize(s.x.len(), false);
+        let mut touched = Touched { bodies, v_max: scene.v_max, list: &mut self.touched, is: &mut self.is_touched };
+        for c in &self.pair_contacts {
+            if c.impulse > 0.0 {
+                touched.changed(s, c.a);
+                touched.changed(s, c.b);
+            }
+        }
+        for _ in 0..SWEEPS {
+            let mut most: f64 = 0.0;
+            for c in &mut self.pair_contacts {
+                let w = (s.vx[c.b] - s.vx[c.a]) * c.normal[0] + (s.vy[c.b] - s.vy[c.a]) * c.normal[1];
+                let impulse = (c.impulse - w - c.closing).max(0.0);
+                if impulse != c.impulse {
+                    most = most.max(-w - c.closing);
+                    c.apply(s, impulse);
+                    touched.changed(s, c.a);
+                    touched.changed(s, c.b);
+                }
+            }
+            for &(i, nrm, closing) in &self.wall_contacts {
+                let into = s.vx[i] * nrm[0] + s.vy[i] * nrm[1] + closing;
+                if into < 0.0 {
+                    s.vx[i] -= into * nrm[0];
+                    s.vy[i] -= into * nrm[1];
+                    touched.changed(s, i);
+                    most = most.max(-into);
+                }
+            }
+            if most <= STILL {
+                break;
+            }
+        }
+        // A differential robot's speed is its velocity along its heading, where it now is.
+        for i in self.touched.drain(..) {
+            self.is_touched[i] = false;
             if bodies[i].kind == RobotKind::Differential {
                 let (sn, cs) = s.heading[i].sin_cos();
-                let v = s.vx[i] * cs + s.vy[i] * sn;
-                (s.speed[i], s.vx[i], s.vy[i]) = (v, v * cs, v * sn);
+                s.speed[i] = s.vx[i] * cs + s.vy[i] * sn;
             }
         }
+        self.impulses.clear();
+        self.impulses.extend(
+            self.pair_contacts.iter().filter(|c| c.impulse > 0.0).map(|c| ((c.a as u64) << 32 | c.b as u64, c.impulse)),
+        );
+        self.impulses.sort_unstable_by_key(|&(k, _)| k);
+    }
+}
+
+/// The bodies the velocity pass changed, each made admissible again when it changes.
+struct Touched<'a> {
+    bodies: &'a [Body],
+    v_max: f64,
+    list: &'a mut Vec<usize>,
+    is: &'a mut [bool],
+}
+
+impl Touched<'_> {
+    /// Body i's velocity changed: makes it admissible, and remembers the body.
+    #[inline(always)]
+    fn changed(&mut self, s: &mut State, i: usize) {
+        admit(s, i, &self.bodies[i], self.v_max);
+        if !self.is[i] {
+            self.is[i] = true;
+            self.list.push(i);
+        }
+    }
+}
+
+/// Makes body i's velocity admissible after a contact changed it: a differential robot's
+/// projected back on its heading (its wheels take the lateral part: it never slides
+/// sideways; its turn rate is kept), then any body's scaled back within `v_max` (0: none).
+#[inline]
+fn admit(s: &mut State, i: usize, body: &Body, v_max: f64) {
+    if body.kind == RobotKind::Differential {
+        let (sn, cs) = s.heading[i].sin_cos();
+        let v = s.vx[i] * cs + s.vy[i] * sn;
+        (s.vx[i], s.vy[i]) = (v * cs, v * sn);
+    }
+    if v_max <= 0.0 || s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i] > v_max * v_max {
+        [s.vx[i], s.vy[i]] = saturate([s.vx[i], s.vy[i]], v_max);
+    }
+}
+
+/// A pair in contact, for the velocity pass: rows a < b, the unit normal from a to b, each
+/// body's share of an impulse (`m_b / (m_a + m_b)`, `m_a / (m_a + m_b)`), the speed at which
+/// its gap lets it close (`g/dt`, m/s), and the impulse given so far (m/s of relative normal
+/// velocity, ≥ 0).
+#[derive(Debug, Clone, Copy)]
+struct PairContact {
+    a: usize,
+    b: usize,
+    normal: [f64; 2],
+    share: [f64; 2],
+    closing: f64,
+    impulse: f64,
+}
+
+impl PairContact {
+    /// Changes the pair's impulse to `impulse`, its bodies' velocities with it.
+    #[inline]
+    fn apply(&mut self, s: &mut State, impulse: f64) {
+        let (dv, n) = (impulse - self.impulse, self.normal);
+        let (da, db) = (self.share[0] * dv, self.share[1] * dv);
+        s.vx[self.a] -= da * n[0];
+        s.vy[self.a] -= da * n[1];
+        s.vx[self.b] += db * n[0];
+        s.vy[self.b] += db * n[1];
+        self.impulse = impulse;
     }
 }
 

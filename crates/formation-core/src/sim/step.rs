@@ -263,6 +263,7 @@ impl Simulation {
                 seen: if use_grid { self.neighbour_reach() } else { f64::INFINITY },
                 first,
                 v_max: p.v_max,
+                dt: p.dt,
             };
             self.scratch.contacts.resolve(&mut self.run.state, &scene);
         }
