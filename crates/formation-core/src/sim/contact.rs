@@ -41,7 +41,7 @@ use rayon::prelude::*;
 
 use super::State;
 use super::proximity::{Near, PairSearch};
-use super::step::saturate;
+use super::step::{SAFETY_LIMIT, saturate};
 use crate::scenario::RobotKind;
 use crate::vehicle::Body;
 use crate::world::grid::OccupancyGrid;
@@ -414,7 +414,7 @@ impl Contacts {
             let gap = d - radius[a] - radius[b];
             if d <= reach && gap <= NEAR {
                 let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
-                let key = (a as u64) << 32 | b as u64;
+                let key = pair_key(a, b);
                 let impulse = self.impulses.binary_search_by_key(&key, |&(k, _)| k).map_or(0.0, |k| self.impulses[k].1);
                 let (share, closing) = ([mb / (ma + mb), ma / (ma + mb)], gap.max(0.0) / scene.dt);
                 let mut contact = PairContact { a, b, normal: normal(s, a, b, d), share, closing, impulse: 0.0 };
@@ -432,7 +432,14 @@ impl Contacts {
             }
         }
         self.is_touched.resize(s.x.len(), false);
-        let mut touched = Touched { bodies, v_max: scene.v_max, list: &mut self.touched, is: &mut self.is_touched };
+        let limit = if scene.v_max > 0.0 { scene.v_max } else { SAFETY_LIMIT };
+        let mut touched = Touched {
+            bodies,
+            v_max: scene.v_max,
+            limit2: limit * limit,
+            list: &mut self.touched,
+            is: &mut self.is_touched,
+        };
         for c in &self.pair_contacts {
             if c.impulse > 0.0 {
                 touched.changed(s, c.a);
@@ -473,9 +480,8 @@ impl Contacts {
             }
         }
         self.impulses.clear();
-        self.impulses.extend(
-            self.pair_contacts.iter().filter(|c| c.impulse > 0.0).map(|c| ((c.a as u64) << 32 | c.b as u64, c.impulse)),
-        );
+        self.impulses
+            .extend(self.pair_contacts.iter().filter(|c| c.impulse > 0.0).map(|c| (pair_key(c.a, c.b), c.impulse)));
         self.impulses.sort_unstable_by_key(|&(k, _)| k);
     }
 }
@@ -483,7 +489,9 @@ impl Contacts {
 /// The bodies the velocity pass changed, each made admissible again when it changes.
 struct Touched<'a> {
     bodies: &'a [Body],
+    /// `sim.v_max` (0: none), and the square of the speed [`saturate`] keeps to.
     v_max: f64,
+    limit2: f64,
     list: &'a mut Vec<usize>,
     is: &'a mut [bool],
 }
@@ -492,7 +500,7 @@ impl Touched<'_> {
     /// Body i's velocity changed: makes it admissible, and remembers the body.
     #[inline(always)]
     fn changed(&mut self, s: &mut State, i: usize) {
-        admit(s, i, &self.bodies[i], self.v_max);
+        admit(s, i, &self.bodies[i], self.v_max, self.limit2);
         if !self.is[i] {
             self.is[i] = true;
             self.list.push(i);
@@ -502,15 +510,16 @@ impl Touched<'_> {
 
 /// Makes body i's velocity admissible after a contact changed it: a differential robot's
 /// projected back on its heading (its wheels take the lateral part: it never slides
-/// sideways; its turn rate is kept), then any body's scaled back within `v_max` (0: none).
+/// sideways; its turn rate is kept), then any body's scaled back within `v_max` (0: none),
+/// when its squared speed is over `limit2`, the square of what [`saturate`] keeps to.
 #[inline]
-fn admit(s: &mut State, i: usize, body: &Body, v_max: f64) {
+fn admit(s: &mut State, i: usize, body: &Body, v_max: f64, limit2: f64) {
     if body.kind == RobotKind::Differential {
         let (sn, cs) = s.heading[i].sin_cos();
         let v = s.vx[i] * cs + s.vy[i] * sn;
         (s.vx[i], s.vy[i]) = (v * cs, v * sn);
     }
-    if v_max <= 0.0 || s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i] > v_max * v_max {
+    if s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i] > limit2 {
         [s.vx[i], s.vy[i]] = saturate([s.vx[i], s.vy[i]], v_max);
     }
 }
@@ -541,6 +550,12 @@ impl PairContact {
         s.vy[self.b] += db * n[1];
         self.impulse = impulse;
     }
+}
+
+/// A pair's key among the last step's impulses, ordered by its rows.
+#[inline]
+fn pair_key(a: usize, b: usize) -> u64 {
+    (a as u64) << 32 | b as u64
 }
 
 /// The pairs of the list whose bodies are both candidates this step.
