@@ -625,6 +625,37 @@ mod tests {
         }
     }
 
+    /// Two unit-mass bodies (radius 0.25 m, no force on them) drive head-on at ±u and end a
+    /// step `g` apart, 0 < g < [`NEAR`]: the velocity pass lets them close the gap in the
+    /// next step and no faster, so each leaves at `g/(2 dt)` toward the other (momentum
+    /// kept), and the next step they touch exactly and stop (touching: no closing at all).
+    #[test]
+    fn a_near_pair_closes_its_gap_in_a_step_and_stops() {
+        let text = "[world]\nboundary = { center = [0.0, 0.0], radius = 20.0 }\nresolution = 0.1\n\
+                    [leader]\nkind = \"virtual\"\n[team]\nleader = [-15.0, 0.0]\nfollowers = [[-1.0, 0.0], [1.0, 0.0]]\n\
+                    [robots]\nkind = \"holonomic\"\nradius = 0.25\n\
+                    [links.leader]\nxi = 1.0\nd0 = 0.5\nd1 = 1.0\n[links.vehicle]\nxi = 1.0\nd0 = 0.1\nd1 = 0.2\n\
+                    [obstacles]\neta = 0.0\nleader_eta = 0.0\n[sonar]\nbearings_deg = []\n\
+                    [sim]\ndt = 0.01\nkappa = 0.0\nf_max = 0.0\nv_max = 0.0\n[physics]\ncontacts = \"resolve\"\n";
+        let scenario = crate::Scenario::from_toml(text, "near.toml", Path::new("/"), &[]).expect("the scenario loads");
+        let mut sim = crate::Simulation::new(&scenario).expect("the simulation builds");
+        let (dt, u, g) = (0.01, 2.0, 4e-4);
+        // Rows 1 and 2: centres 0.5 + g + 2u·dt apart, closing at 2u.
+        let x0 = 0.5 * (0.5 + g) + u * dt;
+        let st = &mut sim.run.state;
+        (st.x[1], st.x[2], st.y[1], st.y[2]) = (-x0, x0, 0.0, 0.0);
+        (st.vx[1], st.vx[2], st.vy[1], st.vy[2]) = (u, -u, 0.0, 0.0);
+        sim.step();
+        let (p, v) = (sim.positions(), sim.velocities());
+        assert!(((p[1][0] - p[0][0]) - (0.5 + g)).abs() < 1e-12, "{p:?}");
+        let leave = g / (2.0 * dt);
+        assert!((v[0][0] - leave).abs() < 1e-9 && (v[1][0] + leave).abs() < 1e-9, "{v:?}, not ±{leave}");
+        sim.step();
+        let (p, v) = (sim.positions(), sim.velocities());
+        assert!(((p[1][0] - p[0][0]) - 0.5).abs() < 1e-12, "{p:?}");
+        assert!(v[0][0].abs() < 1e-9 && v[1][0].abs() < 1e-9, "{v:?}");
+    }
+
     /// In the fast crowd a step moves bodies more than half the least skin, so that a list
     /// of that skin is searched more often than once a step: the skin that grows holds it
     /// through, with the same bits.
