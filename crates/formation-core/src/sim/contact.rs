@@ -40,7 +40,7 @@
 use rayon::prelude::*;
 
 use super::State;
-use super::proximity::{Near, PairSearch};
+use super::proximity::PairSearch;
 use super::step::{SAFETY_LIMIT, saturate};
 use crate::scenario::RobotKind;
 use crate::vehicle::Body;
@@ -132,6 +132,10 @@ pub(crate) struct Contacts {
     /// Whether each body is a pair candidate this step: the list may hold pairs of earlier
     /// candidates, which its uses leave out.
     is_candidate: Vec<bool>,
+    /// The list's pairs of this step's candidates, as the sweeps read them; rebuilt at each
+    /// search and each step (`pairs_fresh` false: not yet this step).
+    pairs: Vec<Listed>,
+    pairs_fresh: bool,
     wall_candidates: Vec<usize>,
     /// The velocity pass's contacts (pairs, and bodies with an obstacle's normal), and the
     /// bodies it changed (each once, marked in `is_touched`).
@@ -139,6 +143,9 @@ pub(crate) struct Contacts {
     wall_contacts: Vec<(usize, [f64; 2], f64)>,
     touched: Vec<usize>,
     is_touched: Vec<bool>,
+    /// Each touched differential robot's heading (cos, sin), found when it is first touched:
+    /// the heading stays put while the velocity sweeps move its velocity.
+    heading: Vec<[f64; 2]>,
     /// The last velocity pass's impulses, by pair (`a << 32 | b`, sorted): where the next
     /// step's pass starts from.
     impulses: Vec<(u64, f64)>,
@@ -214,6 +221,7 @@ impl Contacts {
         self.wall_candidates.clear();
         self.is_candidate.clear();
         self.is_candidate.resize(n, false);
+        self.pairs_fresh = false;
         for i in first..n {
             if self.slack[i] - 2.0 * moved_max <= TOLERANCE {
                 self.wall_candidates.push(i);
@@ -266,7 +274,7 @@ impl Contacts {
     /// then. The pairs of bodies that are not candidates now it also holds cannot touch
     /// (that is what a candidate is), and every use of the list measures its pairs again, so
     /// they change nothing.
-    fn refresh_pairs(&mut self, s: &State, reach: f64) {
+    fn refresh_pairs(&mut self, s: &State, scene: &Scene<'_>, reach: f64) {
         let half_skin2 = (0.5 * self.skin * reach).powi(2);
         let at = &self.searched_at;
         let moved = |&i: &usize| {
@@ -298,6 +306,14 @@ impl Contacts {
             for &i in &self.near_candidates {
                 self.searched_at[i] = [s.x[i], s.y[i]];
             }
+            self.pairs_fresh = false;
+        }
+        if !self.pairs_fresh {
+            let (found, is_candidate) = (&self.search.found, &self.is_candidate);
+            let listed = found.iter().filter(|p| is_candidate[p.a as usize] && is_candidate[p.b as usize]);
+            self.pairs.clear();
+            self.pairs.extend(listed.map(|p| Listed::new(p.a as usize, p.b as usize, scene)));
+            self.pairs_fresh = true;
         }
     }
 
@@ -305,19 +321,26 @@ impl Contacts {
     /// where the pairs before it left its bodies (Gauss–Seidel); returns the deepest overlap
     /// found.
     fn push_apart(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) -> f64 {
-        let (bodies, radius) = (scene.bodies, scene.radius);
         let mut deepest: f64 = 0.0;
-        self.refresh_pairs(s, reach);
-        for p in listed(&self.search.found, &self.is_candidate) {
-            let (a, b, d) = measured(p, s);
-            let depth = radius[a] + radius[b] - d;
-            if d > reach || depth <= DONE {
+        self.refresh_pairs(s, scene, reach);
+        for p in &self.pairs {
+            let (a, b) = (p.a as usize, p.b as usize);
+            let (dx, dy) = (s.x[b] - s.x[a], s.y[b] - s.y[a]);
+            let d2 = dx * dx + dy * dy;
+            // Apart or touching: √d2 is within an ulp of `touch` or beyond, its depth below
+            // DONE (the pairs the test below leaves, without the root; most in a jam). A pair
+            // nearer is within the reach (`touch` ≤ 2·r_max).
+            if d2 >= p.touch2 {
+                continue;
+            }
+            let d = d2.sqrt();
+            let depth = p.touch - d;
+            if depth <= DONE {
                 continue;
             }
             deepest = deepest.max(depth);
             let nrm = normal(s, a, b, d);
-            let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
-            let (wa, wb) = (mb / (ma + mb), ma / (ma + mb));
+            let [wa, wb] = p.share;
             s.x[a] -= wa * depth * nrm[0];
             s.y[a] -= wa * depth * nrm[1];
             s.x[b] += wb * depth * nrm[0];
@@ -405,18 +428,19 @@ impl Contacts {
     /// left a jam's touching bodies closing at metres a second.
     fn stop_approaching(&mut self, s: &mut State, scene: &Scene<'_>, reach: f64) {
         let (bodies, radius) = (scene.bodies, scene.radius);
-        self.refresh_pairs(s, reach);
+        self.refresh_pairs(s, scene, reach);
         // The contacts and their normals (the positions stay put while the velocities move),
         // each with its last impulse.
         self.pair_contacts.clear();
-        for p in listed(&self.search.found, &self.is_candidate) {
-            let (a, b, d) = measured(p, s);
+        for p in &self.pairs {
+            let (a, b) = (p.a as usize, p.b as usize);
+            let (dx, dy) = (s.x[b] - s.x[a], s.y[b] - s.y[a]);
+            let d = (dx * dx + dy * dy).sqrt();
             let gap = d - radius[a] - radius[b];
             if d <= reach && gap <= NEAR {
-                let (ma, mb) = (bodies[a].inertial_mass(), bodies[b].inertial_mass());
                 let key = pair_key(a, b);
                 let impulse = self.impulses.binary_search_by_key(&key, |&(k, _)| k).map_or(0.0, |k| self.impulses[k].1);
-                let (share, closing) = ([mb / (ma + mb), ma / (ma + mb)], gap.max(0.0) / scene.dt);
+                let (share, closing) = (p.share, gap.max(0.0) / scene.dt);
                 let mut contact = PairContact { a, b, normal: normal(s, a, b, d), share, closing, impulse: 0.0 };
                 contact.apply(s, impulse);
                 self.pair_contacts.push(contact);
@@ -432,6 +456,7 @@ impl Contacts {
             }
         }
         self.is_touched.resize(s.x.len(), false);
+        self.heading.resize(s.x.len(), [1.0, 0.0]);
         let limit = if scene.v_max > 0.0 { scene.v_max } else { SAFETY_LIMIT };
         let mut touched = Touched {
             bodies,
@@ -439,6 +464,7 @@ impl Contacts {
             limit2: limit * limit,
             list: &mut self.touched,
             is: &mut self.is_touched,
+            heading: &mut self.heading,
         };
         for c in &self.pair_contacts {
             if c.impulse > 0.0 {
@@ -475,7 +501,7 @@ impl Contacts {
         for i in self.touched.drain(..) {
             self.is_touched[i] = false;
             if bodies[i].kind == RobotKind::Differential {
-                let (sn, cs) = s.heading[i].sin_cos();
+                let [cs, sn] = self.heading[i];
                 s.speed[i] = s.vx[i] * cs + s.vy[i] * sn;
             }
         }
@@ -494,28 +520,35 @@ struct Touched<'a> {
     limit2: f64,
     list: &'a mut Vec<usize>,
     is: &'a mut [bool],
+    /// Each differential robot's heading (cos, sin), set when it is first touched.
+    heading: &'a mut [[f64; 2]],
 }
 
 impl Touched<'_> {
     /// Body i's velocity changed: makes it admissible, and remembers the body.
     #[inline(always)]
     fn changed(&mut self, s: &mut State, i: usize) {
-        admit(s, i, &self.bodies[i], self.v_max, self.limit2);
+        let body = &self.bodies[i];
         if !self.is[i] {
             self.is[i] = true;
             self.list.push(i);
+            if body.kind == RobotKind::Differential {
+                let (sn, cs) = s.heading[i].sin_cos();
+                self.heading[i] = [cs, sn];
+            }
         }
+        admit(s, i, body, self.heading[i], self.v_max, self.limit2);
     }
 }
 
 /// Makes body i's velocity admissible after a contact changed it: a differential robot's
-/// projected back on its heading (its wheels take the lateral part: it never slides
-/// sideways; its turn rate is kept), then any body's scaled back within `v_max` (0: none),
-/// when its squared speed is over `limit2`, the square of what [`saturate`] keeps to.
+/// (heading `[cos, sin]`) projected back on its heading (its wheels take the lateral part: it
+/// never slides sideways; its turn rate is kept), then any body's scaled back within `v_max`
+/// (0: none), when its squared speed is over `limit2`, the square of what [`saturate`] keeps
+/// to.
 #[inline]
-fn admit(s: &mut State, i: usize, body: &Body, v_max: f64, limit2: f64) {
+fn admit(s: &mut State, i: usize, body: &Body, [cs, sn]: [f64; 2], v_max: f64, limit2: f64) {
     if body.kind == RobotKind::Differential {
-        let (sn, cs) = s.heading[i].sin_cos();
         let v = s.vx[i] * cs + s.vy[i] * sn;
         (s.vx[i], s.vy[i]) = (v * cs, v * sn);
     }
@@ -558,18 +591,24 @@ fn pair_key(a: usize, b: usize) -> u64 {
     (a as u64) << 32 | b as u64
 }
 
-/// The pairs of the list whose bodies are both candidates this step.
-fn listed<'a>(found: &'a [Near], is_candidate: &'a [bool]) -> impl Iterator<Item = &'a Near> {
-    found.iter().filter(|p| is_candidate[p.a as usize] && is_candidate[p.b as usize])
+/// A listed pair of candidates (rows a < b), with what its sweeps read: the distance at
+/// which its bodies touch (`r_a + r_b`) and its square, and each body's share of a push or
+/// an impulse (`m_b / (m_a + m_b)`, `m_a / (m_a + m_b)`).
+#[derive(Debug, Clone, Copy)]
+struct Listed {
+    a: u32,
+    b: u32,
+    touch: f64,
+    touch2: f64,
+    share: [f64; 2],
 }
 
-/// Pair `p`'s rows and the distance of their centres now, measured as the search measures
-/// it (rows a < b).
-#[inline]
-fn measured(p: &Near, s: &State) -> (usize, usize, f64) {
-    let (a, b) = (p.a as usize, p.b as usize);
-    let (dx, dy) = (s.x[b] - s.x[a], s.y[b] - s.y[a]);
-    (a, b, (dx * dx + dy * dy).sqrt())
+impl Listed {
+    fn new(a: usize, b: usize, scene: &Scene<'_>) -> Self {
+        let touch = scene.radius[a] + scene.radius[b];
+        let (ma, mb) = (scene.bodies[a].inertial_mass(), scene.bodies[b].inertial_mass());
+        Listed { a: a as u32, b: b as u32, touch, touch2: touch * touch, share: [mb / (ma + mb), ma / (ma + mb)] }
+    }
 }
 
 /// The unit normal from body a's centre to body b's, `d` apart; coincident centres use the
