@@ -6,6 +6,10 @@
 //! bookkeeping, ~0.1 ms of it; the pair pass itself is `pub(crate)`), and the latter with
 //! `sim.kernel = "portable"` (`portable`: 4 lanes, sqrt and division, on any machine).
 //!
+//! Group `contacts`: a step of a jam, where the contact pass's sweeps take most of the time:
+//! `worlds/scale/collapse1024.toml` and the 10 000-robot lattice of `pairs_cutoff` (its
+//! leader link pulls the team onto its leader), each after 300 steps.
+//!
 //! `cargo bench --bench step`; the world is generated, seeded, and the same every run.
 
 use std::hint::black_box;
@@ -117,5 +121,28 @@ fn pairs(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, step, threads, pairs);
+/// A step of a jammed crowd (see the module doc), from the state 300 steps in.
+fn contacts(c: &mut Criterion) {
+    const SETTLE: u64 = 300;
+    let mut group = c.benchmark_group("contacts");
+    group.sample_size(10);
+    let collapse = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/scale/collapse1024.toml");
+    let (map, text) = lattice::scenario(10_000, 3.0 * lattice::PITCH, true);
+    let lattice = Scenario::from_toml(&text, "bench.toml", std::path::Path::new("/"), &[]).expect("valid");
+    let jams = [
+        ("collapse1024", formation_core::load(&collapse, &[]).expect("the shipped world loads")),
+        ("lattice10000", Simulation::new(&lattice).expect("valid team")),
+    ];
+    let _ = std::fs::remove_file(map);
+    for (name, mut sim) in jams {
+        sim.run(SETTLE);
+        group.throughput(Throughput::Elements(sim.positions().len() as u64));
+        group.bench_function(name, |b| {
+            b.iter_batched_ref(|| sim.clone(), |s| black_box(s).step(), BatchSize::LargeInput)
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, step, threads, pairs, contacts);
 criterion_main!(benches);
