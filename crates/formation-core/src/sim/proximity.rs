@@ -65,7 +65,9 @@ impl Buckets {
     fn new(n: usize, [lo, hi]: [(i64, i64); 2]) -> (Self, usize) {
         let side = |lo: i64, hi: i64| i128::from(hi) - i128::from(lo) + 3;
         let (w, h) = (side(lo.0, hi.0), side(lo.1, hi.1));
-        if w * h <= CELLS_PER_CANDIDATE * n as i128 + 16 {
+        // Saturating: cells spread over most of i64's range overflow even an i128 product,
+        // which wrapped to a box of absurd size (a team an unstable dt flings toward infinity).
+        if w.saturating_mul(h) <= CELLS_PER_CANDIDATE * n as i128 + 16 {
             // Within the bound every quantity fits an i64, and every bucket a u32.
             (Self::Box { x0: lo.0 - 1, y0: lo.1 - 1, w: w as i64 }, (w * h) as usize)
         } else {
@@ -236,6 +238,8 @@ mod tests {
         assert!(boxed(2, [(7, 7), (7, 7)]));
         assert!(!boxed(100, [(0, 0), (1000, 1000)]));
         assert!(!boxed(2, [(i64::MIN, i64::MIN), (i64::MAX, i64::MAX)]));
+        // Sides of 2^64 + 2 and 2^63 + 2 cells: the product is past i128::MAX.
+        assert!(!boxed(2, [(i64::MIN, 0), (i64::MAX, i64::MAX)]));
         // The box's buckets: every neighbour of a cell in the span is one of them.
         let (b, count) = Buckets::new(100, [(-5, -5), (4, 4)]);
         assert_eq!(count, 12 * 12);
