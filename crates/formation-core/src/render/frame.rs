@@ -156,6 +156,18 @@ const SIDE: (u32, u32) = (16, 16384);
 /// Characters reserved in the legend for the time, `t = 9999.9 s`.
 const TIME_TEMPLATE: &str = "t = 9999.9 s";
 
+/// The time label: tenths of a second below 10 000 s, then two digits and an exponent
+/// (`t = 1.2e4 s`), or one where those are too wide (`t = 3e10 s`), so that it keeps within
+/// [`TIME_TEMPLATE`]'s room in the legend.
+fn time_label(t: f64) -> String {
+    if t.abs() < 9999.95 {
+        return format!("t = {t:.1} s");
+    }
+    let two = format!("t = {t:.1e} s");
+    let f = font();
+    if f.width(&two, 1.0) <= f.width(TIME_TEMPLATE, 1.0) { two } else { format!("t = {t:.0e} s") }
+}
+
 /// Where world points land and how large things are drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Geometry {
@@ -363,7 +375,7 @@ impl Renderer {
                 vec![[[p[0] - r, p[1] - r], [p[0] + r, p[1] + r]], [[p[0] - r, p[1] + r], [p[0] + r, p[1] - r]]];
             out.push(Item::stroked(Shape::Segments(cross), Pen::solid(pal::LEADER, lw + 1.0), "leader").clipped());
         }
-        let time = format!("t = {:.1} s", scene.time);
+        let time = time_label(scene.time);
         let anchor = if self.frame.layers.legend { Anchor::Start } else { Anchor::End };
         out.push(Item::text(self.time_at, time, g.font, anchor, "time"));
         out

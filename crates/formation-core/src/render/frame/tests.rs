@@ -263,3 +263,17 @@ fn map_rectangles_cover_exactly_the_occupied_cells() {
         }
     }
 }
+
+/// The time label fits the room the legend keeps for it, however long the run (it ran into
+/// the legend's first entry from 10 000 s on).
+#[test]
+fn the_time_label_keeps_to_its_room_in_the_legend() {
+    let f = font();
+    assert_eq!(time_label(1.5), "t = 1.5 s");
+    assert_eq!(time_label(9999.9), "t = 9999.9 s");
+    assert_eq!(time_label(12_345.6), "t = 1.2e4 s");
+    for t in [0.0, 9999.94, 9999.96, 1e4, 123_456.7, 3e10, 1e300, f64::MAX] {
+        let label = time_label(t);
+        assert!(f.width(&label, 12.0) <= f.width(TIME_TEMPLATE, 12.0), "{label}");
+    }
+}
