@@ -210,8 +210,13 @@ fn path(shape: &Shape, bounds: Bounds) -> Option<Path> {
             let (l, t) = (x.max(lo[0]), y.max(lo[1]));
             Rect::from_ltrb(l, t, (x + w).min(hi[0]), (y + h).min(hi[1])).map(PathBuilder::from_rect)
         }
-        Shape::Circle(c, r) if finite(c) && bounds.meets(*c, *r) && *r > HUGE => bounds.huge_circle(*c, *r),
-        Shape::Circle(c, r) if finite(c) && bounds.meets(*c, *r) => PathBuilder::from_circle(c[0], c[1], *r),
+        Shape::Circle(c, r) if finite(c) && bounds.meets(*c, *r) => {
+            if *r > HUGE {
+                bounds.huge_circle(*c, *r)
+            } else {
+                PathBuilder::from_circle(c[0], c[1], *r)
+            }
+        }
         Shape::Circle(..) => None,
         Shape::Polyline(pts) => {
             let mut b = PathBuilder::new();
@@ -325,6 +330,9 @@ mod tests {
             Item::filled(Shape::Rect([-1e20, 30.0, 2e20, 1e20]), [0, 0, 0], "cell"),
         ];
         let shown = img(flung);
+        assert_eq!(shown.get_pixel(30, 39).0, [0, 0, 0], "the rectangle's part in the canvas");
+        assert_eq!(shown.get_pixel(30, 10).0, [255, 255, 255]);
+        assert!(shown.enumerate_pixels().any(|(x, y, p)| p.0[0] < 128 && x < 26 && y < 8), "the link's first part");
         // A disc of radius 1e6 px whose edge crosses the canvas at x = 20 (a body in a view a
         // millimetre wide; the centre exact in f32): drawn left of it, as a disc of the
         // largest size drawn as a disc (whose edge bulges 1/300 px over the canvas's height).
@@ -337,9 +345,6 @@ mod tests {
             img(vec![Item::filled(Shape::Circle([30.0, 20.0], 1e12), [0, 0, 0], "robot")]).get_pixel(0, 0).0,
             [0; 3]
         );
-        assert_eq!(shown.get_pixel(30, 39).0, [0, 0, 0], "the rectangle's part in the canvas");
-        assert_eq!(shown.get_pixel(30, 10).0, [255, 255, 255]);
-        assert!(shown.enumerate_pixels().any(|(x, y, p)| p.0[0] < 128 && x < 26 && y < 8), "the link's first part");
     }
 
     #[test]
